@@ -1,0 +1,102 @@
+"""Where the sheet comes from: the feed point, the start-up and the feeding boundary condition.
+
+The feed point is (0, H); the ground is y = 0.  Particle 0 is the free lower end, the last
+particle is at the feed.  The feed holds the top particle (``pinned``) or the top two
+(``clamped``: vertical tangent) moving down at the feed speed; once the top particle has
+travelled one segment below the feed point a new particle is added there (Sec. II C), and
+the lowest held particle is released.  Landed particles stay in the system.
+
+Start-ups (``start``):
+
+* ``paper``: a straight unstressed sheet of length H, every particle moving at V0, its
+  lower end touching the ground at t = 0.
+* ``ramp``: the sheet hanging at rest in its equilibrium (stretched by its own weight),
+  lower end resting on the ground; the feed speed rises smoothly to V0 while
+  ``ramp_length_lc`` l_c is fed.  Avoids the violent collapse of the paper's start.
+
+Both carry the symmetry-breaking ``perturbation``: the sheet is bent as
+``x(s) = A (1 - cos(pi s / 2H))`` (s from the feed), so it stays vertical at the feed and
+meets the ground at the angle ``perturbation`` [rad]; its sign picks the first fold's side.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import state as st
+from .chain import pack_params
+from .params import Problem
+
+
+def feed_speed_ramp_time(problem: Problem) -> float:
+    opts = problem.numerics.options
+    if opts.start != "ramp" or opts.ramp_length_lc == 0:
+        return 0.0
+    # fed length during a sin^2 rise of duration T is V0 T / 2
+    return 2.0 * opts.ramp_length_lc * problem.derived.gravitobending_length / problem.feed.speed
+
+
+def duration_for_fed_length(problem: Problem, fed_length: float) -> float:
+    """Simulated time needed to feed ``fed_length`` (accounts for the start-up ramp)."""
+    ramp = feed_speed_ramp_time(problem)
+    ramp_fed = 0.5 * problem.feed.speed * ramp
+    if fed_length <= ramp_fed:
+        # invert V0 (t/2 - T sin(pi t/T)/(2 pi)) = fed numerically
+        lo, hi = 0.0, ramp
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            fed = problem.feed.speed * (mid / 2 - ramp * math.sin(math.pi * mid / ramp) / (2 * math.pi))
+            lo, hi = (mid, hi) if fed < fed_length else (lo, mid)
+        return hi
+    return ramp + (fed_length - ramp_fed) / problem.feed.speed
+
+
+def held_count(problem: Problem) -> int:
+    return 2 if problem.numerics.options.feed_boundary == "clamped" else 1
+
+
+def initial_state(problem: Problem) -> tuple[st.State, np.ndarray]:
+    """The start-up configuration and the kernel parameters of a fed-sheet run."""
+    sheet, feed, num = problem.sheet, problem.feed, problem.numerics
+    a0 = num.spacing
+    d = problem.derived
+    n = int(round(feed.height / a0)) + 1
+    opts = num.options
+    if opts.start == "ramp":
+        # hanging equilibrium: segment j carries the weight of particles 0..j
+        tension = (np.arange(n - 1) + 1.0) * d.particle_mass * sheet.gravity
+        seg_len = a0 * (1.0 + tension / (d.axial_stiffness * a0))
+        velocity = 0.0
+    else:
+        seg_len = np.full(n - 1, a0)
+        velocity = -feed.speed
+    y = np.concatenate([[0.0], np.cumsum(seg_len)])
+    # arclength from the feed, for the perturbation's bend
+    s_from_feed = y[-1] - y
+    amplitude = 2.0 * y[-1] * opts.perturbation / math.pi
+    x = amplitude * (1.0 - np.cos(0.5 * math.pi * s_from_feed / y[-1]))
+    pos = np.column_stack([x, y])
+    vel = np.zeros_like(pos)
+    vel[:, 1] = velocity
+    held = held_count(problem)
+    flags = np.zeros(n, dtype=np.uint8)
+    flags[n - held:] = st.HELD_X | st.HELD_Y | st.FED
+    pos[n - held:, 0] = 0.0
+    fed_total = (problem.run.fed_length if problem.run.fed_length is not None
+                 else feed.speed * problem.run.duration)
+    # room for the whole run: 10% extra covers segments compressed below a0
+    capacity = n + int(1.1 * fed_total / a0) + 16
+    state = st.State.allocate(pos, vel, flags, capacity)
+    p = pack_params(sheet, num, a0, problem.dt, problem.step_damping, ground=True, gravity=True)
+    p[st.P_FEED] = 1.0
+    p[st.P_FEED_X] = 0.0
+    p[st.P_FEED_Y] = y[-1]
+    p[st.P_V0] = feed.speed
+    p[st.P_RAMP_TIME] = feed_speed_ramp_time(problem)
+    p[st.P_INSERT_MATCHED] = 1.0 if opts.insertion == "matched" else 0.0
+    p[st.P_FEED_HELD] = held
+    # a touchdown starts a new contact region at least l_c / 4 of sheet beyond the last one
+    p[st.P_TOUCH_GAP] = max(2, int(0.25 * d.gravitobending_length / a0))
+    return state, p

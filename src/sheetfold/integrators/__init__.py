@@ -1,0 +1,15 @@
+"""How the sheet moves: time integrators behind one small interface.
+
+A method is a class with ``name``, ``order``, ``auto_dt(derived) -> float`` and
+``advance(state, p, nsteps) -> status``; :data:`METHODS` maps ``[numerics] method`` to it.
+"""
+
+from __future__ import annotations
+
+from .semi_implicit import SemiImplicitEuler
+
+METHODS = {
+    "reference": SemiImplicitEuler,
+}
+
+__all__ = ["METHODS", "SemiImplicitEuler"]

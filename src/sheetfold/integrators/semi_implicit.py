@@ -1,0 +1,215 @@
+"""The paper's integrator: semi-implicit (symplectic) Euler with numerical damping (Eqs. 8-9).
+
+    v^{t+dt} = v^t (1 - lambda) + a^t dt,     r^{t+dt} = r^t + v^{t+dt} dt
+
+First order, symplectic for lambda = 0 (energy error bounded, O(dt)), conditionally stable:
+``K dt^2 + 2 C dt <= 4 m`` on the stiffest mode (see :func:`sheetfold.params.stability_limit`).
+
+The whole time loop, feeding included, runs compiled; Python is only visited between
+output frames.  Energy ledger per step (v_bar = (v_old + v_new) / 2):
+
+* axial and bending dampers: their Rayleigh power at v_old, times dt;
+* contact dashpot and friction: ``-f v_bar dt``;  numerical damping: ``lambda m v_old . v_bar``;
+* held components: the constraint force R = m (v_new - v_old)/dt - F does work ``R v_bar dt``;
+* inserted particles bring their kinetic, gravitational and elastic energy.
+
+With these, kinetic energy changes exactly by the work of all forces over the step, so the
+budget closes up to the O(dt) error of the conservative forces.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..forces import axial, bending, contact
+from ..params import DT_SAFETY, Derived
+from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
+                     A_E_INSERTED, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY,
+                     C_INSERTED, C_N, C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, FED, FULL, HELD_X,
+                     HELD_Y, LANDED, OK, P_A0, P_BENDING_PAPER, P_CA, P_CB, P_CN, P_DT, P_FEED,
+                     P_FEED_HELD, P_FEED_X, P_FEED_Y, P_FRICTION_MODEL, P_G, P_GROUND,
+                     P_INSERT_MATCHED, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_RAMP_TIME,
+                     P_TOUCH_GAP, P_V0)
+
+
+@njit(cache=True, error_model="numpy")
+def feed_speed(t, v0, ramp_time):
+    """Feed speed at time t: V0, or a smooth sin^2 rise over ramp_time (fed length V0 T/2)."""
+    if t >= ramp_time:
+        return v0
+    s = math.sin(0.5 * math.pi * t / ramp_time)
+    return v0 * s * s
+
+
+@njit(cache=True, error_model="numpy")
+def _insert_if_due(s, p):
+    """Feeding (Sec. II C): add a particle at the feed point once the top one is far enough.
+
+    The caller guarantees room for one more particle.
+    """
+    n = s.counts[C_N]
+    top = n - 1
+    held = int(p[P_FEED_HELD])
+    lowest = n - held  # lowest particle held by the feed
+    travelled = p[P_FEED_Y] - s.pos[top, 1]
+    if p[P_INSERT_MATCHED] > 0.0 and lowest >= 1:
+        # strain-matched: the new segment is as long as the first free one below the feed
+        dx = s.pos[lowest, 0] - s.pos[lowest - 1, 0]
+        dy = s.pos[lowest, 1] - s.pos[lowest - 1, 1]
+        new_len = math.sqrt(dx * dx + dy * dy)
+        if travelled < new_len:
+            return
+        nx = s.pos[top, 0]
+        ny = s.pos[top, 1] + new_len
+    else:
+        if travelled < p[P_A0]:
+            return
+        nx = p[P_FEED_X]
+        ny = p[P_FEED_Y]
+        new_len = math.sqrt((nx - s.pos[top, 0]) ** 2 + (ny - s.pos[top, 1]) ** 2)
+    s.pos[n, 0] = nx
+    s.pos[n, 1] = ny
+    s.vel[n, 0] = s.vel[top, 0]
+    s.vel[n, 1] = s.vel[top, 1]
+    s.flags[n] = HELD_X | HELD_Y | FED
+    s.flags[lowest] = s.flags[lowest] & ~(HELD_X | HELD_Y | FED)
+    s.counts[C_N] = n + 1
+    s.counts[C_INSERTED] += 1
+    # energy brought in: the particle's kinetic and gravitational energy, the new segment's
+    # stretch and the new bending angle at the old top particle.
+    m = p[P_MASS]
+    stretch = new_len - p[P_A0]
+    e = 0.5 * m * (s.vel[n, 0] ** 2 + s.vel[n, 1] ** 2) + m * p[P_G] * ny
+    e += 0.5 * p[P_KA] * stretch * stretch
+    if top >= 1:
+        theta = bending.turning_angle(s.pos[top, 0] - s.pos[top - 1, 0],
+                                      s.pos[top, 1] - s.pos[top - 1, 1],
+                                      nx - s.pos[top, 0], ny - s.pos[top, 1])
+        e += 0.5 * p[P_KB] * theta * theta / p[P_A0]
+    s.acc[A_E_INSERTED] += e
+
+
+@njit(cache=True, error_model="numpy")
+def advance(s, p, nsteps):
+    """Advance the state ``s`` by ``nsteps`` steps of the semi-implicit Euler scheme.
+
+    Returns FULL, before the step, when a fed particle might not fit: grow and call again.
+    """
+    dt = p[P_DT]
+    lam = p[P_LAMBDA]
+    m = p[P_MASS]
+    weight = m * p[P_G]
+    k_c = p[P_KC]
+    c_n = p[P_CN]
+    mu_f = p[P_MU_F]
+    model = int(p[P_FRICTION_MODEL])
+    ground = p[P_GROUND] > 0.0
+    feeding = p[P_FEED] > 0.0
+    paper_form = p[P_BENDING_PAPER] > 0.0
+    gap = int(p[P_TOUCH_GAP])
+    force = s.work[:, 0:2]
+    seg = s.work[:, 2:5]
+    # the update loop zeroes each force after use, so only the first step needs this
+    for i in range(s.counts[C_N]):
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+    for _ in range(nsteps):
+        n = s.counts[C_N]
+        t = s.acc[A_TIME]
+        if feeding and n + 1 >= s.pos.shape[0]:
+            return FULL
+        if feeding:
+            v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
+            for i in range(n - int(p[P_FEED_HELD]), n):
+                # the feed's work to change the held particles' speed (start-up ramp)
+                s.acc[A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2
+                                                  - s.vel[i, 1] ** 2)
+                s.vel[i, 0] = 0.0
+                s.vel[i, 1] = -v_feed
+        s.acc[A_D_AXIAL] += dt * axial.add_forces(s.pos, s.vel, n, p[P_A0], p[P_KA], p[P_CA],
+                                                  seg, force)
+        p_bend, max_angle = bending.add_forces(s.vel, n, p[P_A0], p[P_KB], p[P_CB], paper_form,
+                                               seg, force)
+        s.acc[A_D_BENDING] += dt * p_bend
+        if max_angle > s.acc[A_MAX_ANGLE]:
+            s.acc[A_MAX_ANGLE] = max_angle
+        d_num = 0.0
+        d_fric = 0.0
+        d_cont = 0.0
+        w_bound = 0.0
+        top_landed = s.counts[C_TOP_LANDED]
+        for i in range(n):
+            fx = force[i, 0]
+            fy = force[i, 1] - weight
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            vx = s.vel[i, 0]
+            vy = s.vel[i, 1]
+            fl = s.flags[i]
+            f_n = 0.0
+            f_dash = 0.0
+            if ground and s.pos[i, 1] < 0.0:
+                f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n)
+                fy += f_n
+                if not (fl & LANDED):
+                    fl |= LANDED
+                    s.flags[i] = fl
+                    if i > top_landed + gap:
+                        k = s.counts[C_TOUCHDOWNS]
+                        if k < s.events.shape[0]:
+                            s.events[k, 0] = t
+                            s.events[k, 1] = i
+                        s.counts[C_TOUCHDOWNS] = k + 1
+                    if i > top_landed:
+                        top_landed = i
+            # x component
+            if fl & HELD_X:
+                w_bound += (-fx) * vx * dt  # constraint force -F at constant velocity
+                vx_new = vx
+            else:
+                vx_new = (1.0 - lam) * vx + fx / m * dt
+                if f_n > 0.0:
+                    ff = contact.friction_force(f_n, vx_new, m, dt, mu_f, model)
+                    vx_new += ff / m * dt
+                    d_fric -= ff * 0.5 * (vx + vx_new) * dt
+                d_num += lam * m * vx * 0.5 * (vx + vx_new)
+            # y component
+            if fl & HELD_Y:
+                w_bound += (-fy) * vy * dt
+                vy_new = vy
+            else:
+                vy_new = (1.0 - lam) * vy + fy / m * dt
+                d_num += lam * m * vy * 0.5 * (vy + vy_new)
+                d_cont -= f_dash * 0.5 * (vy + vy_new) * dt
+            s.vel[i, 0] = vx_new
+            s.vel[i, 1] = vy_new
+            s.pos[i, 0] += vx_new * dt
+            s.pos[i, 1] += vy_new * dt
+        s.counts[C_TOP_LANDED] = top_landed
+        s.acc[A_D_NUMERICAL] += d_num
+        s.acc[A_D_FRICTION] += d_fric
+        s.acc[A_D_CONTACT] += d_cont
+        s.acc[A_W_BOUNDARY] += w_bound
+        s.acc[A_TIME] = t + dt
+        s.counts[C_STEPS] += 1
+        if feeding:
+            s.acc[A_FED] += v_feed * dt
+            _insert_if_due(s, p)
+    return OK
+
+
+class SemiImplicitEuler:
+    """``method = "reference"``: the paper's explicit scheme, compiled."""
+
+    name = "reference"
+    order = 1
+
+    @staticmethod
+    def auto_dt(derived: Derived) -> float:
+        return DT_SAFETY * derived.dt_stable
+
+    @staticmethod
+    def advance(state, p, nsteps: int) -> int:
+        return advance(state, p, nsteps)

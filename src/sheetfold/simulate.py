@@ -1,0 +1,321 @@
+"""Running a simulation: one entry for a fed sheet, one for a general chain.
+
+* :func:`simulate` runs a :class:`~sheetfold.params.Problem` (the paper's set-up), writing
+  ``trajectory.h5``, ``summary.json`` and checkpoints to ``out`` if given.
+* :func:`integrate` runs any :class:`~sheetfold.chain.Chain` for a duration, frames in memory.
+
+Both return a :class:`Result`.  The compiled kernel runs between output frames; Python
+checks stability, writes the frame, updates the progress bar and checkpoints.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from . import __version__, energy, feeding, io
+from . import state as st
+from .chain import Chain, pack_params
+from .integrators import METHODS
+from .params import MAX_BENDING_ANGLE, Numerics, ParameterError, Problem, Sheet
+
+#: A run stops as unstable if |strain| exceeds this anywhere (paper sheets strain < 1e-3).
+MAX_STRAIN = 0.5
+#: ... or if kinetic + elastic energy exceeds this multiple of all the energy put in.
+RUNAWAY_FACTOR = 10.0
+
+
+class UnstableRunError(RuntimeError):
+    """The run went unstable; ``result`` holds what was computed up to then."""
+
+    def __init__(self, message: str, result: "Result"):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class Result:
+    status: str  #: "completed", "interrupted" or "unstable"
+    message: str
+    state: st.State
+    p: np.ndarray
+    frames: io.MemoryFrames | None
+    summary: dict[str, Any]
+    out: Path | None = None
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Final positions (n, 2)."""
+        return self.state.pos[: self.state.n].copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        return self.state.vel[: self.state.n].copy()
+
+    @property
+    def time(self) -> float:
+        return self.state.time
+
+
+@dataclass
+class _Clock:
+    """Step bookkeeping: frames every ``per_frame`` steps up to ``total`` steps."""
+
+    total: int
+    per_frame: int
+    frames_written: int = 0
+    particle_steps: float = 0.0
+    wall: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _check(s: st.State, p: np.ndarray, e: dict[str, float], energy_in: float) -> str | None:
+    """A message if the state has gone unstable, else None."""
+    n = s.n
+    pos, vel = s.pos[:n], s.vel[:n]
+    dt = p[st.P_DT]
+    if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
+        return (f"non-finite positions or velocities at t = {s.time:.6g} s: the explicit step "
+                f"dt = {dt:.3g} s is unstable here; lower numerics.dt or use dt = \"auto\"")
+    strain = np.abs(np.linalg.norm(np.diff(pos, axis=0), axis=1) / p[st.P_A0] - 1.0)
+    if len(strain) and strain.max() > MAX_STRAIN:
+        j = int(strain.argmax())
+        return (f"runaway strain {strain[j]:.3g} at segment {j}, t = {s.time:.6g} s: likely a "
+                f"time step too large for the contact or axial stiffness (dt = {dt:.3g} s) or "
+                "a violent start; lower numerics.dt, or use start = \"ramp\"")
+    active = e["kinetic"] + e["axial"] + e["bending"] + e["contact"]
+    if active > RUNAWAY_FACTOR * max(energy_in, 1e-300):
+        return (f"runaway energy at t = {s.time:.6g} s: kinetic + elastic energy "
+                f"{active:.3g} J exceeds {RUNAWAY_FACTOR:g} x the energy put in ({energy_in:.3g} J); "
+                "the integration is unstable: lower numerics.dt")
+    return None
+
+
+def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: float,
+           progress=None, on_frame: Callable[[st.State], None] | None = None,
+           checkpoint: Callable[[st.State, _Clock], None] | None = None,
+           checkpoint_seconds: float = math.inf) -> tuple[st.State, str, str]:
+    """Advance to ``clock.total`` steps writing frames; returns (state, status, message)."""
+    method.advance(s, p, 0)  # compile (or load from cache) outside the timed loop
+    last_ckpt = _time.perf_counter()
+    try:
+        while int(s.counts[st.C_STEPS]) < clock.total:
+            start = _time.perf_counter()
+            target = min(clock.total, clock.frames_written * clock.per_frame)
+            while int(s.counts[st.C_STEPS]) < target:
+                steps0, n0 = int(s.counts[st.C_STEPS]), s.n
+                if method.advance(s, p, target - steps0) == st.FULL:
+                    s = s.grown(2 * len(s.pos))
+                clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + s.n)
+            clock.wall += _time.perf_counter() - start
+            e = energy.budget(s, p, stored0)
+            msg = _check(s, p, e, stored0 + max(e["input_total"], 0.0))
+            if msg is not None:
+                return s, "unstable", msg
+            sink.append(s.time, s.pos[: s.n], s.vel[: s.n], e)
+            clock.frames_written += 1
+            if on_frame is not None:
+                on_frame(s)
+            if progress is not None:
+                progress(s, clock)
+            now = _time.perf_counter()
+            if checkpoint is not None and (now - last_ckpt > checkpoint_seconds):
+                sink.flush()
+                checkpoint(s, clock)
+                last_ckpt = now
+    except KeyboardInterrupt:
+        return s, "interrupted", f"interrupted at t = {s.time:.6g} s; resume with --resume"
+    return s, "completed", "completed"
+
+
+def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
+    steps = int(s.counts[st.C_STEPS])
+    ns = 1e9 * clock.wall / clock.particle_steps if clock.particle_steps else math.nan
+    return {
+        "simulated_seconds": s.time,
+        "wall_seconds": clock.wall,
+        "particle_steps": clock.particle_steps,
+        "ns_per_particle_step": ns,
+        "wall_seconds_per_simulated_second": clock.wall / s.time if s.time > 0 else math.nan,
+        "steps": steps,
+        "dt": float(p[st.P_DT]),
+        "n_particles": s.n,
+        "particles_inserted": int(s.counts[st.C_INSERTED]),
+        "fed_length": float(s.acc[st.A_FED]),
+        "max_bending_angle_deg": math.degrees(float(s.acc[st.A_MAX_ANGLE])),
+    }
+
+
+def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
+              duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
+              dt: float | None = None,
+              on_frame: Callable[[st.State], None] | None = None) -> Result:
+    """Integrate a general chain for ``duration`` seconds, keeping ``frames`` frames in memory.
+
+    ``on_frame(state)`` is called after each frame and may change held particles'
+    velocities (a prescribed path, piecewise constant between frames).
+    """
+    numerics = numerics or Numerics(spacing=chain.spacing)
+    from .params import derive, Feed
+
+    d = derive(sheet, Feed(), Numerics(**{**numerics.__dict__, "spacing": chain.spacing}))
+    method = METHODS[numerics.method]
+    if dt is None:
+        dt = numerics.dt or method.auto_dt(d)
+    if dt > d.dt_stable:
+        raise ParameterError("numerics.dt", dt, f"<= {d.dt_stable:.4g} s",
+                             f"stability limit, set by the {d.dt_limiting_term} term")
+    lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
+    p = pack_params(sheet, numerics, chain.spacing, dt, lam, ground=ground, gravity=gravity)
+    s = st.State.allocate(chain.positions, chain.velocities, chain.flags())
+    total = max(1, int(round(duration / dt)))
+    clock = _Clock(total=total, per_frame=max(1, math.ceil(total / frames)))
+    sink = io.MemoryFrames()
+    stored0 = sum(energy.stored(s, p).values())
+    sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
+    clock.frames_written = 1
+    s, status, msg = _drive(s, p, method, clock, sink, stored0, on_frame=on_frame)
+    summary = {"stats": _stats(s, p, clock), "energy": energy.budget(s, p, stored0),
+               "status": status, "message": msg}
+    result = Result(status, msg, s, p, sink, summary)
+    if status == "unstable":
+        raise UnstableRunError(msg, result)
+    return result
+
+
+def _touchdowns(s: st.State) -> tuple[np.ndarray, np.ndarray]:
+    k = min(int(s.counts[st.C_TOUCHDOWNS]), len(s.events))
+    return s.events[:k, 0].copy(), s.events[:k, 1].astype(np.int64)
+
+
+def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool = False,
+             resume: bool = False,
+             analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None
+             ) -> Result:
+    """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there.
+
+    ``resume=True`` continues from ``out/checkpoint.npz``; the result is the same as an
+    uninterrupted run (the kernel is deterministic and frames fall on the same steps).
+    """
+    method = METHODS[problem.numerics.method]
+    out = Path(out) if out is not None else None
+    s, p = feeding.initial_state(problem)
+    stored0 = sum(energy.stored(s, p).values())
+    run = problem.run
+    t_end = (run.duration if run.duration is not None
+             else feeding.duration_for_fed_length(problem, run.fed_length))
+    total = max(1, int(math.ceil(t_end / problem.dt - 1e-9)))
+    clock = _Clock(total=total, per_frame=max(1, math.ceil(total / run.frames)))
+    config_json = json.dumps(problem.as_dict())
+
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        ckpt_path = out / io.CHECKPOINT
+        resuming = resume and ckpt_path.exists()
+        if resume and not resuming and (out / io.SUMMARY).exists():
+            prev = json.loads((out / io.SUMMARY).read_text())
+            if prev.get("status") == "completed":
+                raise ParameterError("--resume", str(out), "a run that has not completed",
+                                     "it already completed")
+        if resuming:
+            ck = io.read_checkpoint(ckpt_path)
+            if str(ck["config"]) != config_json:
+                raise ParameterError("--resume", str(out), "a run of the same configuration",
+                                     "the checkpoint was made with different parameters")
+            s = st.State.from_arrays(ck)
+            stored0 = float(ck["stored0"])
+            clock.frames_written = int(ck["frames_written"])
+            clock.particle_steps = float(ck["particle_steps"])
+            clock.wall = float(ck["wall"])
+        sink = io.TrajectoryWriter(out / io.TRAJECTORY, len(s.pos), resume=resuming, attrs={
+            "sheetfold_version": __version__, "config": config_json,
+            "spacing": problem.numerics.spacing, "dt": problem.dt,
+            "gravitobending_length": problem.derived.gravitobending_length})
+        if resuming:
+            sink.truncate(clock.frames_written)
+        io.write_json_atomic(out / io.CONFIG, problem.as_dict())
+    else:
+        resuming = False
+        sink = io.MemoryFrames()
+
+    def checkpoint(state: st.State, c: _Clock) -> None:
+        if out is None:
+            return
+        t, i = _touchdowns(state)
+        sink.set_touchdowns(t, i)
+        sink.flush()
+        io.write_checkpoint(out / io.CHECKPOINT, {
+            **state.to_arrays(), "config": np.array(config_json), "stored0": np.array(stored0),
+            "frames_written": np.array(c.frames_written),
+            "particle_steps": np.array(c.particle_steps), "wall": np.array(c.wall)})
+
+    if not resuming:
+        sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
+        clock.frames_written = 1
+
+    bar = _progress_bar(problem, clock, t_end) if progress else None
+    try:
+        s, status, msg = _drive(s, p, method, clock, sink, stored0,
+                                progress=bar.update if bar else None,
+                                checkpoint=checkpoint if out is not None else None,
+                                checkpoint_seconds=run.checkpoint_seconds)
+    finally:
+        if bar is not None:
+            bar.close()
+    t, i = _touchdowns(s)
+    sink.set_touchdowns(t, i)
+    summary = {
+        "sheetfold_version": __version__,
+        "status": status,
+        "message": msg,
+        "parameters": problem.as_dict(),
+        "derived": problem.derived.as_dict(),
+        "stats": _stats(s, p, clock),
+        "energy": energy.budget(s, p, stored0),
+        "folds": {"touchdowns": int(s.counts[st.C_TOUCHDOWNS]),
+                  "touchdown_times": t.tolist(), "touchdown_particles": i.tolist()},
+    }
+    if summary["stats"]["max_bending_angle_deg"] > math.degrees(MAX_BENDING_ANGLE):
+        summary["warnings"] = [
+            f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
+            "above the 30-degree rule: refine numerics.spacing_lc"]
+    if out is not None:
+        if status != "interrupted":
+            checkpoint(s, clock)  # the final state, so a resumed completed run is a no-op
+        sink.close()
+        if analyse is not None:
+            summary.update(analyse(out, None, summary))
+        io.write_json_atomic(out / io.SUMMARY, summary)
+    elif analyse is not None:
+        summary.update(analyse(None, sink, summary))
+    result = Result(status, msg, s, p, sink if out is None else None, summary, out)
+    if status == "unstable":
+        raise UnstableRunError(msg, result)
+    return result
+
+
+class _progress_bar:
+    """tqdm over simulated time with touchdowns so far and the simulation speed."""
+
+    def __init__(self, problem: Problem, clock: _Clock, t_end: float):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=round(t_end, 6), unit="s(sim)", dynamic_ncols=True,
+                        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}{postfix}]")
+        self.t0 = _time.perf_counter()
+
+    def update(self, s: st.State, clock: _Clock) -> None:
+        self.bar.n = round(s.time, 6)
+        rate = clock.wall / s.time if s.time > 0 else 0.0
+        self.bar.set_postfix_str(f"touchdowns={int(s.counts[st.C_TOUCHDOWNS])}, "
+                                 f"n={s.n}, {rate:.3g} wall s/sim s", refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        self.bar.close()
