@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 
 from .chain import Chain  # noqa: E402
 from .params import Feed, Numerics, Options, ParameterError, Problem, Run, Sheet  # noqa: E402
-from .simulate import Result, UnstableRunError, integrate, simulate  # noqa: E402
+from .simulation import Result, UnstableRunError, integrate, simulate  # noqa: E402
 
 __all__ = ["Chain", "Feed", "Numerics", "Options", "ParameterError", "Problem", "Result",
            "Run", "Sheet", "UnstableRunError", "integrate", "simulate", "__version__"]

@@ -306,16 +306,16 @@ class _progress_bar:
     def __init__(self, problem: Problem, clock: _Clock, t_end: float):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=round(t_end, 6), unit="s(sim)", dynamic_ncols=True,
+        self.bar = tqdm(total=round(t_end, 6), unit="s(sim)", dynamic_ncols=True, mininterval=1.0,
                         bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}{postfix}]")
-        self.t0 = _time.perf_counter()
+        self.shown = 0.0
 
     def update(self, s: st.State, clock: _Clock) -> None:
-        self.bar.n = round(s.time, 6)
         rate = clock.wall / s.time if s.time > 0 else 0.0
         self.bar.set_postfix_str(f"touchdowns={int(s.counts[st.C_TOUCHDOWNS])}, "
                                  f"n={s.n}, {rate:.3g} wall s/sim s", refresh=False)
-        self.bar.refresh()
+        self.bar.update(round(s.time - self.shown, 6))
+        self.shown = s.time
 
     def close(self) -> None:
         self.bar.close()

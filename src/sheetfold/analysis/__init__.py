@@ -1,0 +1,1 @@
+"""What we measure: touchdowns, folds and their geometry, steady state."""
