@@ -2,7 +2,8 @@
 
 Segment j joins particles j and j+1.  Energy ``k_a (l_j - a0)^2 / 2``; the dashpot
 ``c_a`` acts on the stretching rate ``(v_{j+1} - v_j) . e_j`` and dissipates
-``c_a rate^2``.
+``c_a rate^2``.  The tension T_j pulls particle j towards j+1 (force +T_j e_j) and j+1
+back (-T_j e_j); the integrator adds it to the segment's resultant force.
 """
 
 from __future__ import annotations
@@ -13,34 +14,20 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
-def add_forces(pos, vel, n, a0, k_a, c_a, seg, force):
-    """Add axial spring and dashpot forces to ``force``; fill ``seg[j] = (ex, ey, 1/l)``.
+@njit(cache=True, error_model="numpy", inline="always")
+def segment(pos, vel, j, a0, k_a, c_a):
+    """Segment j: unit vector (ex, ey), 1/l, tension (spring + dashpot), dashpot power.
 
-    Returns the power dissipated by the dashpots (>= 0).  ``seg`` is reused by the
-    bending term so each segment length is computed once per step.
+    The force on particle j is ``+tension * e``, on particle j+1 ``-tension * e``.
     """
-    power = 0.0
-    for j in range(n - 1):
-        dx = pos[j + 1, 0] - pos[j, 0]
-        dy = pos[j + 1, 1] - pos[j, 1]
-        length = math.sqrt(dx * dx + dy * dy)
-        inv = 1.0 / length
-        ex = dx * inv
-        ey = dy * inv
-        seg[j, 0] = ex
-        seg[j, 1] = ey
-        seg[j, 2] = inv
-        rate = (vel[j + 1, 0] - vel[j, 0]) * ex + (vel[j + 1, 1] - vel[j, 1]) * ey
-        tension = k_a * (length - a0) + c_a * rate
-        power += c_a * rate * rate
-        fx = tension * ex
-        fy = tension * ey
-        force[j, 0] += fx
-        force[j, 1] += fy
-        force[j + 1, 0] -= fx
-        force[j + 1, 1] -= fy
-    return power
+    dx = pos[j + 1, 0] - pos[j, 0]
+    dy = pos[j + 1, 1] - pos[j, 1]
+    length = math.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / length
+    ex = dx * inv
+    ey = dy * inv
+    rate = (vel[j + 1, 0] - vel[j, 0]) * ex + (vel[j + 1, 1] - vel[j, 1]) * ey
+    return ex, ey, inv, k_a * (length - a0) + c_a * rate, c_a * rate * rate
 
 
 @njit(cache=True, error_model="numpy")

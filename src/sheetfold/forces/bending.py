@@ -25,90 +25,65 @@ import math
 from numba import njit
 
 
-_HALF_PI = 0.5 * math.pi
+@njit(cache=True, error_model="numpy", inline="always")
+def _atan_unit(z):
+    """atan(z) for |z| <= 1: odd degree-17 polynomial, Abramowitz & Stegun 4.4.49 (|err| <= 2e-8).
 
-
-@njit(cache=True, error_model="numpy")
-def fast_atan2(y, x):
-    """atan2 to ~1e-8 rad, about 5x cheaper than libm's (the bending loop's hot spot).
-
-    Octant reduction to z in [0, 1] and the odd degree-17 polynomial of Abramowitz &
-    Stegun 4.4.49 (|error| <= 2e-8); tests check it against math.atan2.
+    Evaluated in Estrin's scheme (powers z^2, z^4, z^8 in parallel): half the latency of
+    Horner's rule, which is what limits the bending loop.
     """
-    ax = abs(x)
-    ay = abs(y)
-    if ax >= ay:
-        if ax == 0.0:
-            return 0.0
-        z = ay / ax
-        swap = False
-    else:
-        z = ax / ay
-        swap = True
     z2 = z * z
-    a = z * (1.0 + z2 * (-0.3333314528 + z2 * (0.1999355085 + z2 * (-0.1420889944 + z2 * (
-        0.1065626393 + z2 * (-0.0752896400 + z2 * (0.0429096138 + z2 * (
-            -0.0161657367 + z2 * 0.0028662257))))))))
-    if swap:
-        a = _HALF_PI - a
-    if x < 0.0:
-        a = math.pi - a
-    if y < 0.0:
-        a = -a
-    return a
+    z4 = z2 * z2
+    z8 = z4 * z4
+    low = (1.0 - 0.3333314528 * z2) + z4 * (0.1999355085 - 0.1420889944 * z2)
+    high = ((0.1065626393 - 0.0752896400 * z2) + z4 * (0.0429096138 - 0.0161657367 * z2)
+            + z8 * 0.0028662257)
+    return z * (low + z8 * high)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def angle(sin_theta, cos_theta):
+    """The angle theta in (-pi, pi] from its sine and cosine (a unit vector).
+
+    Half-angle form theta = 2 atan(sin / (1 + cos)): branch free and one division for
+    |theta| <= 90 deg (every bend the 30-degree rule allows), libm's atan2 beyond.  About
+    4x cheaper than atan2 in the bending loop, where the sign of theta is random and an
+    octant-reduced atan2 mispredicts; agrees with math.atan2 to 4e-8 rad (tested).
+    """
+    den = 1.0 + cos_theta
+    if den >= abs(sin_theta):  # |tan(theta/2)| <= 1
+        return 2.0 * _atan_unit(sin_theta / den)
+    return math.atan2(sin_theta, cos_theta)
 
 
 @njit(cache=True, error_model="numpy")
 def turning_angle(t1x, t1y, t2x, t2y):
-    return fast_atan2(t1x * t2y - t1y * t2x, t1x * t2x + t1y * t2y)
+    """Signed turning angle from segment t1 to segment t2 (any lengths)."""
+    inv = 1.0 / math.sqrt((t1x * t1x + t1y * t1y) * (t2x * t2x + t2y * t2y))
+    return angle((t1x * t2y - t1y * t2x) * inv, (t1x * t2x + t1y * t2y) * inv)
 
 
-@njit(cache=True, error_model="numpy")
-def add_forces(vel, n, a0, k_b, c_b, paper_form, seg, force):
-    """Add bending forces using the segment table ``seg`` (e_x, e_y, 1/l) of the axial pass.
+@njit(cache=True, error_model="numpy", inline="always")
+def element(vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b, paper_form):
+    """Bending element at interior particle i from its two segments (unit vector, 1/l).
 
-    Returns (power dissipated by the viscous bending forces, largest |theta|).
+    Returns (s1, s2, power, |theta|).  The element pushes particle i-1 with
+    ``s1 (e1_y, -e1_x)`` and particle i+1 with ``s2 (e2_y, -e2_x)`` (perpendicular to
+    the arms), particle i with minus their sum; ``s = moment / lever`` is the shear the
+    element puts into each of its segments.  ``power`` is dissipated by viscous bending.
     """
-    power = 0.0
-    max_angle = 0.0
-    inv_a0 = 1.0 / a0
-    for i in range(1, n - 1):
-        e1x = seg[i - 1, 0]
-        e1y = seg[i - 1, 1]
-        inv_l1 = seg[i - 1, 2]
-        e2x = seg[i, 0]
-        e2y = seg[i, 1]
-        inv_l2 = seg[i, 2]
-        theta = fast_atan2(e1x * e2y - e1y * e2x, e1x * e2x + e1y * e2y)
-        if abs(theta) > max_angle:
-            max_angle = abs(theta)
-        # d theta / d r_{i-1} = perp(e1) / l1,  d theta / d r_{i+1} = perp(e2) / l2,
-        # perp(e) = (-e_y, e_x);  w1, w2: normal relative velocities of the two arms.
-        w1 = -e1y * (vel[i - 1, 0] - vel[i, 0]) + e1x * (vel[i - 1, 1] - vel[i, 1])
-        w2 = -e2y * (vel[i + 1, 0] - vel[i, 0]) + e2x * (vel[i + 1, 1] - vel[i, 1])
-        theta_dot = w1 * inv_l1 + w2 * inv_l2
-        if paper_form:
-            # Eq. 3: both levers a0 (1 + eps_i) = l2;  Eq. 5: both levers a0.
-            s1 = k_b * theta * inv_a0 * inv_l2 + c_b * theta_dot * inv_a0
-            s2 = s1
-            pv = c_b * theta_dot * inv_a0 * (w1 + w2)
-        else:
-            moment = k_b * theta * inv_a0 + c_b * theta_dot
-            s1 = moment * inv_l1
-            s2 = moment * inv_l2
-            pv = c_b * theta_dot * theta_dot
-        f1x = s1 * e1y
-        f1y = -s1 * e1x
-        f2x = s2 * e2y
-        f2y = -s2 * e2x
-        power += pv
-        force[i - 1, 0] += f1x
-        force[i - 1, 1] += f1y
-        force[i + 1, 0] += f2x
-        force[i + 1, 1] += f2y
-        force[i, 0] -= f1x + f2x
-        force[i, 1] -= f1y + f2y
-    return power, max_angle
+    theta = angle(e1x * e2y - e1y * e2x, e1x * e2x + e1y * e2y)
+    # d theta / d r_{i-1} = perp(e1) / l1,  d theta / d r_{i+1} = perp(e2) / l2,
+    # perp(e) = (-e_y, e_x);  w1, w2: normal relative velocities of the two arms.
+    w1 = -e1y * (vel[i - 1, 0] - vel[i, 0]) + e1x * (vel[i - 1, 1] - vel[i, 1])
+    w2 = -e2y * (vel[i + 1, 0] - vel[i, 0]) + e2x * (vel[i + 1, 1] - vel[i, 1])
+    theta_dot = w1 * inv_l1 + w2 * inv_l2
+    if paper_form:
+        # Eq. 3: both levers a0 (1 + eps_i) = l2;  Eq. 5: both levers a0.
+        s1 = k_b * theta * inv_a0 * inv_l2 + c_b * theta_dot * inv_a0
+        return s1, s1, c_b * theta_dot * inv_a0 * (w1 + w2), abs(theta)
+    moment = k_b * theta * inv_a0 + c_b * theta_dot
+    return moment * inv_l1, moment * inv_l2, c_b * theta_dot * theta_dot, abs(theta)
 
 
 @njit(cache=True, error_model="numpy")

@@ -22,7 +22,7 @@ STICK = 0
 KINETIC = 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def normal_force(y, vy, k_c, c_n):
     """Normal force on a particle at height y; returns (f_n, its dashpot part).
 
@@ -38,7 +38,7 @@ def normal_force(y, vy, k_c, c_n):
     return f_n, f_n - spring
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def friction_force(f_n, v_trial, mass, dt, mu_f, model):
     """Tangential friction force given f_n and the trial velocity without friction.
 

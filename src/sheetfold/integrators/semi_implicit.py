@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..forces import axial, bending, contact
@@ -91,9 +92,119 @@ def _insert_if_due(s, p):
     s.acc[A_E_INSERTED] += e
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt, gap, t):
+    """Move particle i under the force (fx, fy); returns its ledger increments.
+
+    (numerical damping, friction, contact damping dissipation, boundary work)
+    """
+    vx = s.vel[i, 0]
+    vy = s.vel[i, 1]
+    fl = s.flags[i]
+    f_n = 0.0
+    f_dash = 0.0
+    d_num = 0.0
+    d_fric = 0.0
+    d_cont = 0.0
+    w_bound = 0.0
+    if ground and s.pos[i, 1] < 0.0:
+        f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n)
+        fy += f_n
+        if not (fl & LANDED):
+            s.flags[i] = fl | LANDED
+            top_landed = s.counts[C_TOP_LANDED]
+            if i > top_landed + gap:
+                k = s.counts[C_TOUCHDOWNS]
+                if k < s.events.shape[0]:
+                    s.events[k, 0] = t
+                    s.events[k, 1] = i
+                s.counts[C_TOUCHDOWNS] = k + 1
+            if i > top_landed:
+                s.counts[C_TOP_LANDED] = i
+    if fl & HELD_X:
+        w_bound -= fx * vx * dt  # the constraint force -F at constant velocity
+        vx_new = vx
+    else:
+        vx_new = (1.0 - lam) * vx + fx / m * dt
+        if f_n > 0.0:
+            ff = contact.friction_force(f_n, vx_new, m, dt, mu_f, model)
+            vx_new += ff / m * dt
+            d_fric -= ff * 0.5 * (vx + vx_new) * dt
+        d_num += lam * m * vx * 0.5 * (vx + vx_new)
+    if fl & HELD_Y:
+        w_bound -= fy * vy * dt
+        vy_new = vy
+    else:
+        vy_new = (1.0 - lam) * vy + fy / m * dt
+        d_num += lam * m * vy * 0.5 * (vy + vy_new)
+        d_cont -= f_dash * 0.5 * (vy + vy_new) * dt
+    s.vel[i, 0] = vx_new
+    s.vel[i, 1] = vy_new
+    s.pos[i, 0] += vx_new * dt
+    s.pos[i, 1] += vy_new * dt
+    return d_num, d_fric, d_cont, w_bound
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _resultants(pos, vel, n, p, res):
+    """Each segment's resultant internal force (tension along it, shear across it).
+
+    ``res[j]`` is the force segment j exerts on particle j; it exerts ``-res[j]`` on
+    particle j+1, so particle i's internal force is ``res[i] - res[i-1]``.  Computing the
+    resultants first and gathering after leaves no store-to-load chain between loop
+    iterations (scattering element forces directly costs twice as much).
+    Returns (axial damping power, bending damping power, largest |theta|).
+    """
+    a0 = p[P_A0]
+    inv_a0 = 1.0 / a0
+    k_a, c_a, k_b, c_b = p[P_KA], p[P_CA], p[P_KB], p[P_CB]
+    paper_form = p[P_BENDING_PAPER] > 0.0
+    d_axial = 0.0
+    d_bend = 0.0
+    max_angle = 0.0
+    e0x, e0y, inv0, t0, pw = axial.segment(pos, vel, 0, a0, k_a, c_a)
+    d_axial += pw
+    s2_prev = 0.0  # shear of the element at particle j-1 on segment j-1 (none at the end)
+    for j in range(1, n - 1):
+        e1x, e1y, inv1, t1, pw = axial.segment(pos, vel, j, a0, k_a, c_a)
+        d_axial += pw
+        s1, s2, pw, ang = bending.element(vel, j, e0x, e0y, inv0, e1x, e1y, inv1, inv_a0,
+                                          k_b, c_b, paper_form)
+        d_bend += pw
+        if ang > max_angle:
+            max_angle = ang
+        shear = s1 - s2_prev  # segment j-1: element j pushes its lower end, j-1 its upper
+        res[j - 1, 0] = t0 * e0x + shear * e0y
+        res[j - 1, 1] = t0 * e0y - shear * e0x
+        e0x, e0y, inv0, t0, s2_prev = e1x, e1y, inv1, t1, s2
+    res[n - 2, 0] = t0 * e0x - s2_prev * e0y
+    res[n - 2, 1] = t0 * e0y + s2_prev * e0x
+    return d_axial, d_bend, max_angle
+
+
 @njit(cache=True, error_model="numpy")
+def internal_forces(pos, vel, p):
+    """Axial + bending forces on each particle (the kernel's own evaluation; for tests)."""
+    n = pos.shape[0]
+    res = np.zeros((n, 2))
+    out = np.zeros((n, 2))
+    powers = _resultants(pos, vel, n, p, res)
+    for i in range(n):
+        if i < n - 1:
+            out[i, 0] += res[i, 0]
+            out[i, 1] += res[i, 1]
+        if i > 0:
+            out[i, 0] -= res[i - 1, 0]
+            out[i, 1] -= res[i - 1, 1]
+    return out, powers[0], powers[1]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
 def advance(s, p, nsteps):
     """Advance the state ``s`` by ``nsteps`` steps of the semi-implicit Euler scheme.
+
+    Per step: segment resultants (axial + bending, from the old state), then one pass that
+    gathers each particle's force, adds gravity, ground and friction, and moves it.
 
     Returns FULL, before the step, when a fed particle might not fit: grow and call again.
     """
@@ -107,19 +218,14 @@ def advance(s, p, nsteps):
     model = int(p[P_FRICTION_MODEL])
     ground = p[P_GROUND] > 0.0
     feeding = p[P_FEED] > 0.0
-    paper_form = p[P_BENDING_PAPER] > 0.0
     gap = int(p[P_TOUCH_GAP])
-    force = s.work[:, 0:2]
-    seg = s.work[:, 2:5]
-    # the update loop zeroes each force after use, so only the first step needs this
-    for i in range(s.counts[C_N]):
-        force[i, 0] = 0.0
-        force[i, 1] = 0.0
+    res = s.work
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
         if feeding and n + 1 >= s.pos.shape[0]:
             return FULL
+        v_feed = 0.0
         if feeding:
             v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
             for i in range(n - int(p[P_FEED_HELD]), n):
@@ -128,66 +234,32 @@ def advance(s, p, nsteps):
                                                   - s.vel[i, 1] ** 2)
                 s.vel[i, 0] = 0.0
                 s.vel[i, 1] = -v_feed
-        s.acc[A_D_AXIAL] += dt * axial.add_forces(s.pos, s.vel, n, p[P_A0], p[P_KA], p[P_CA],
-                                                  seg, force)
-        p_bend, max_angle = bending.add_forces(s.vel, n, p[P_A0], p[P_KB], p[P_CB], paper_form,
-                                               seg, force)
-        s.acc[A_D_BENDING] += dt * p_bend
-        if max_angle > s.acc[A_MAX_ANGLE]:
-            s.acc[A_MAX_ANGLE] = max_angle
+        d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, res)
         d_num = 0.0
         d_fric = 0.0
         d_cont = 0.0
         w_bound = 0.0
-        top_landed = s.counts[C_TOP_LANDED]
+        prev_x = 0.0
+        prev_y = 0.0
         for i in range(n):
-            fx = force[i, 0]
-            fy = force[i, 1] - weight
-            force[i, 0] = 0.0
-            force[i, 1] = 0.0
-            vx = s.vel[i, 0]
-            vy = s.vel[i, 1]
-            fl = s.flags[i]
-            f_n = 0.0
-            f_dash = 0.0
-            if ground and s.pos[i, 1] < 0.0:
-                f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n)
-                fy += f_n
-                if not (fl & LANDED):
-                    fl |= LANDED
-                    s.flags[i] = fl
-                    if i > top_landed + gap:
-                        k = s.counts[C_TOUCHDOWNS]
-                        if k < s.events.shape[0]:
-                            s.events[k, 0] = t
-                            s.events[k, 1] = i
-                        s.counts[C_TOUCHDOWNS] = k + 1
-                    if i > top_landed:
-                        top_landed = i
-            # x component
-            if fl & HELD_X:
-                w_bound += (-fx) * vx * dt  # constraint force -F at constant velocity
-                vx_new = vx
+            if i < n - 1:
+                rx = res[i, 0]
+                ry = res[i, 1]
             else:
-                vx_new = (1.0 - lam) * vx + fx / m * dt
-                if f_n > 0.0:
-                    ff = contact.friction_force(f_n, vx_new, m, dt, mu_f, model)
-                    vx_new += ff / m * dt
-                    d_fric -= ff * 0.5 * (vx + vx_new) * dt
-                d_num += lam * m * vx * 0.5 * (vx + vx_new)
-            # y component
-            if fl & HELD_Y:
-                w_bound += (-fy) * vy * dt
-                vy_new = vy
-            else:
-                vy_new = (1.0 - lam) * vy + fy / m * dt
-                d_num += lam * m * vy * 0.5 * (vy + vy_new)
-                d_cont -= f_dash * 0.5 * (vy + vy_new) * dt
-            s.vel[i, 0] = vx_new
-            s.vel[i, 1] = vy_new
-            s.pos[i, 0] += vx_new * dt
-            s.pos[i, 1] += vy_new * dt
-        s.counts[C_TOP_LANDED] = top_landed
+                rx = 0.0
+                ry = 0.0
+            a, b, c, d = _update(s, i, rx - prev_x, ry - prev_y - weight, lam, m, ground,
+                                 k_c, c_n, mu_f, model, dt, gap, t)
+            prev_x = rx
+            prev_y = ry
+            d_num += a
+            d_fric += b
+            d_cont += c
+            w_bound += d
+        s.acc[A_D_AXIAL] += d_axial * dt
+        s.acc[A_D_BENDING] += d_bend * dt
+        if max_angle > s.acc[A_MAX_ANGLE]:
+            s.acc[A_MAX_ANGLE] = max_angle
         s.acc[A_D_NUMERICAL] += d_num
         s.acc[A_D_FRICTION] += d_fric
         s.acc[A_D_CONTACT] += d_cont
