@@ -80,8 +80,13 @@ class Chain:
 
 
 def pack_params(sheet: Sheet, numerics: Numerics, spacing: float, dt: float,
-                step_damping: float, *, ground: bool = True, gravity: bool = True) -> np.ndarray:
-    """The kernel's constant array ``p`` for a chain of this sheet (feed slots left off)."""
+                step_damping: float, *, ground: bool = True, gravity: bool = True,
+                gravity_angle: float = 0.0) -> np.ndarray:
+    """The kernel's constant array ``p`` for a chain of this sheet (feed slots left off).
+
+    ``gravity_angle`` tilts gravity by that angle [rad] towards +x: the same as a ground
+    inclined by it (used to load friction tangentially).
+    """
     area = sheet.area
     p = np.zeros(st.P_SIZE)
     p[st.P_A0] = spacing
@@ -93,7 +98,9 @@ def pack_params(sheet: Sheet, numerics: Numerics, spacing: float, dt: float,
     p[st.P_KC] = numerics.contact_stiffness_factor * p[st.P_KA]
     p[st.P_CN] = 2.0 * numerics.options.contact_damping_ratio * np.sqrt(p[st.P_KC] * p[st.P_MASS])
     p[st.P_MU_F] = numerics.friction
-    p[st.P_G] = sheet.gravity if gravity else 0.0
+    g = sheet.gravity if gravity else 0.0
+    p[st.P_G] = g * np.cos(gravity_angle)
+    p[st.P_GX] = g * np.sin(gravity_angle)
     p[st.P_DT] = dt
     p[st.P_LAMBDA] = step_damping
     p[st.P_FRICTION_MODEL] = 0 if numerics.options.friction_model == "stick" else 1

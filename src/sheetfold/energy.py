@@ -30,7 +30,7 @@ def stored(s: st.State, p: np.ndarray) -> dict[str, float]:
     n = s.n
     return {
         "kinetic": _kinetic(s.vel, n, p[st.P_MASS]),
-        "gravitational": gravity.energy(s.pos, n, p[st.P_MASS], p[st.P_G]),
+        "gravitational": gravity.energy(s.pos, n, p[st.P_MASS], p[st.P_GX], p[st.P_G]),
         "axial": axial.energy(s.pos, n, p[st.P_A0], p[st.P_KA]),
         "bending": bending.energy(s.pos, n, p[st.P_A0], p[st.P_KB]),
         "contact": contact.energy(s.pos, n, p[st.P_KC]) if p[st.P_GROUND] > 0 else 0.0,

@@ -233,6 +233,7 @@ class Derived:
     contact_stiffness: float  #: k_c
     contact_damping: float  #: c_n = 2 zeta_c sqrt(k_c m)
     dt_axial: float  #: stability limit of the axial springs alone
+    dt_bending: float  #: ... of the bending springs alone
     dt_contact: float  #: ... of the contact spring alone
     dt_viscous: float  #: ... of the dampers alone
     dt_stable: float  #: limit of all terms together
@@ -257,7 +258,8 @@ def stability_limit(mass: float, stiffness: float, damping: float) -> float:
     return (-damping + math.sqrt(damping**2 + 4.0 * mass * stiffness)) / stiffness
 
 
-def derive(sheet: Sheet, feed: Feed, numerics: Numerics) -> Derived:
+def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True) -> Derived:
+    """Derived quantities; ``ground=False`` leaves the contact term out of the dt limit."""
     a0 = numerics.spacing
     l_c = sheet.gravitobending_length
     m = sheet.density * sheet.area * a0
@@ -266,17 +268,24 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics) -> Derived:
     c_a = sheet.viscosity * sheet.area / a0
     k_c = numerics.contact_stiffness_factor * k_a
     c_n = 2.0 * numerics.options.contact_damping_ratio * math.sqrt(k_c * m)
-    # Highest-mode stiffness/damping per particle: axial zig-zag mode 4 k_a, bending mode
-    # 16 k_b / a0^3, viscous bending 16 (mu I / a0) / a0^2, contact adds k_c, c_n.
+    # Highest modes per particle (docs/model.md): the longitudinal zig-zag (stiffness
+    # 4 k_a, damping 4 c_a) and the transverse zig-zag (16 k_b / a0^3, 16 c_b / a0^2, with
+    # c_b = mu w h^3 / (12 a0)); on the ground the transverse one also has k_c, c_n.
     c_b = sheet.viscosity * sheet.width * sheet.thickness**3 / 12.0 / a0
-    k_axial = 4.0 * k_a + 16.0 * k_b / a0**3
-    c_visc = 4.0 * c_a + 16.0 * c_b / a0**2
-    terms = {
-        "axial": stability_limit(m, k_axial, 0.0),
-        "contact": stability_limit(m, k_c, c_n),
-        "viscous": stability_limit(m, 0.0, c_visc),
+    k_bend, c_bend = 16.0 * k_b / a0**3, 16.0 * c_b / a0**2
+    modes = {
+        "axial": stability_limit(m, 4.0 * k_a, 4.0 * c_a),
+        "bending": stability_limit(m, k_bend, c_bend),
+        "contact": stability_limit(m, k_bend + k_c, c_bend + c_n) if ground else math.inf,
     }
-    dt_stable = stability_limit(m, k_axial + k_c, c_visc + c_n)
+    dt_stable = min(modes.values())
+    # each term alone, to say which sets the limit
+    terms = {
+        "axial": stability_limit(m, 4.0 * k_a, 0.0),
+        "bending": stability_limit(m, k_bend, 0.0),
+        "contact": stability_limit(m, k_c, c_n) if ground else math.inf,
+        "viscous": min(stability_limit(m, 0.0, 4.0 * c_a), stability_limit(m, 0.0, c_bend)),
+    }
     limiting = min(terms, key=terms.get)
     mu_star = sheet.density * math.sqrt(sheet.gravity * feed.height**3)
     return Derived(
@@ -293,6 +302,7 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics) -> Derived:
         contact_stiffness=k_c,
         contact_damping=c_n,
         dt_axial=terms["axial"],
+        dt_bending=terms["bending"],
         dt_contact=terms["contact"],
         dt_viscous=terms["viscous"],
         dt_stable=dt_stable,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -23,7 +23,7 @@ from . import __version__, energy, feeding, io
 from . import state as st
 from .chain import Chain, pack_params
 from .integrators import METHODS
-from .params import MAX_BENDING_ANGLE, Numerics, ParameterError, Problem, Sheet
+from .params import MAX_BENDING_ANGLE, Feed, Numerics, ParameterError, Problem, Sheet, derive
 
 #: A run stops as unstable if |strain| exceeds this anywhere (paper sheets strain < 1e-3).
 MAX_STRAIN = 0.5
@@ -75,7 +75,7 @@ class _Clock:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _check(s: st.State, p: np.ndarray, e: dict[str, float], energy_in: float) -> str | None:
+def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> str | None:
     """A message if the state has gone unstable, else None."""
     n = s.n
     pos, vel = s.pos[:n], s.vel[:n]
@@ -90,7 +90,12 @@ def _check(s: st.State, p: np.ndarray, e: dict[str, float], energy_in: float) ->
                 f"time step too large for the contact or axial stiffness (dt = {dt:.3g} s) or "
                 "a violent start; lower numerics.dt, or use start = \"ramp\"")
     active = e["kinetic"] + e["axial"] + e["bending"] + e["contact"]
-    if active > RUNAWAY_FACTOR * max(energy_in, 1e-300):
+    # what could have become kinetic or elastic: the start, the input, the height lost
+    energy_in = stored0 + max(e["input_total"], 0.0) - e["gravitational"]
+    # floor: the elastic energy of a 1e-6 strain in one segment, so round-off in a system
+    # at rest never reads as a runaway
+    floor = 1e-12 * p[st.P_KA] * p[st.P_A0] ** 2
+    if active > RUNAWAY_FACTOR * max(energy_in, floor):
         return (f"runaway energy at t = {s.time:.6g} s: kinetic + elastic energy "
                 f"{active:.3g} J exceeds {RUNAWAY_FACTOR:g} x the energy put in ({energy_in:.3g} J); "
                 "the integration is unstable: lower numerics.dt")
@@ -115,7 +120,7 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
                 clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + s.n)
             clock.wall += _time.perf_counter() - start
             e = energy.budget(s, p, stored0)
-            msg = _check(s, p, e, stored0 + max(e["input_total"], 0.0))
+            msg = _check(s, p, e, stored0)
             if msg is not None:
                 return s, "unstable", msg
             sink.append(s.time, s.pos[: s.n], s.vel[: s.n], e)
@@ -154,17 +159,15 @@ def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
 
 def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
               duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
-              dt: float | None = None,
+              gravity_angle: float = 0.0, dt: float | None = None,
               on_frame: Callable[[st.State], None] | None = None) -> Result:
     """Integrate a general chain for ``duration`` seconds, keeping ``frames`` frames in memory.
 
     ``on_frame(state)`` is called after each frame and may change held particles'
     velocities (a prescribed path, piecewise constant between frames).
     """
-    numerics = numerics or Numerics(spacing=chain.spacing)
-    from .params import derive, Feed
-
-    d = derive(sheet, Feed(), Numerics(**{**numerics.__dict__, "spacing": chain.spacing}))
+    numerics = replace(numerics or Numerics(), spacing=chain.spacing)
+    d = derive(sheet, Feed(), numerics, ground=ground)
     method = METHODS[numerics.method]
     if dt is None:
         dt = numerics.dt or method.auto_dt(d)
@@ -172,7 +175,8 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
         raise ParameterError("numerics.dt", dt, f"<= {d.dt_stable:.4g} s",
                              f"stability limit, set by the {d.dt_limiting_term} term")
     lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
-    p = pack_params(sheet, numerics, chain.spacing, dt, lam, ground=ground, gravity=gravity)
+    p = pack_params(sheet, numerics, chain.spacing, dt, lam, ground=ground, gravity=gravity,
+                    gravity_angle=gravity_angle)
     s = st.State.allocate(chain.positions, chain.velocities, chain.flags())
     total = max(1, int(round(duration / dt)))
     clock = _Clock(total=total, per_frame=max(1, math.ceil(total / frames)))
@@ -196,12 +200,14 @@ def _touchdowns(s: st.State) -> tuple[np.ndarray, np.ndarray]:
 
 def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool = False,
              resume: bool = False,
-             analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None
-             ) -> Result:
+             analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None,
+             on_frame: Callable[[st.State], None] | None = None) -> Result:
     """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there.
 
     ``resume=True`` continues from ``out/checkpoint.npz``; the result is the same as an
     uninterrupted run (the kernel is deterministic and frames fall on the same steps).
+    ``analyse(out, frames, summary)`` returns entries merged into the summary (fold
+    analysis); ``on_frame(state)`` is called after each frame.
     """
     method = METHODS[problem.numerics.method]
     out = Path(out) if out is not None else None
@@ -262,7 +268,7 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     bar = _progress_bar(problem, clock, t_end) if progress else None
     try:
         s, status, msg = _drive(s, p, method, clock, sink, stored0,
-                                progress=bar.update if bar else None,
+                                progress=bar.update if bar else None, on_frame=on_frame,
                                 checkpoint=checkpoint if out is not None else None,
                                 checkpoint_seconds=run.checkpoint_seconds)
     finally:
@@ -286,8 +292,7 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
             f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
             "above the 30-degree rule: refine numerics.spacing_lc"]
     if out is not None:
-        if status != "interrupted":
-            checkpoint(s, clock)  # the final state, so a resumed completed run is a no-op
+        checkpoint(s, clock)  # the last frame's state: --resume continues from here
         sink.close()
         if analyse is not None:
             summary.update(analyse(out, None, summary))

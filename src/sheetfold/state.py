@@ -29,8 +29,8 @@ FED = np.uint8(8)  # held by the feed (moves with it, released when pushed below
 # -- p: constant parameters ----------------------------------------------------------------
 (P_A0, P_KA, P_CA, P_KB, P_CB, P_KC, P_CN, P_MU_F, P_MASS, P_G, P_DT, P_LAMBDA,
  P_FRICTION_MODEL, P_BENDING_PAPER, P_GROUND, P_FEED, P_FEED_X, P_FEED_Y, P_V0,
- P_RAMP_TIME, P_INSERT_MATCHED, P_FEED_HELD, P_TOUCH_GAP) = range(23)
-P_SIZE = 23
+ P_RAMP_TIME, P_INSERT_MATCHED, P_FEED_HELD, P_TOUCH_GAP, P_GX) = range(24)
+P_SIZE = 24  # P_G: downward gravity (-y), P_GX: gravity along +x (tilted ground, tests)
 
 # -- acc: running floating-point state ---------------------------------------------------------
 (A_TIME, A_FED, A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,

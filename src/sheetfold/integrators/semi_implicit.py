@@ -30,7 +30,7 @@ from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUME
                      A_E_INSERTED, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY,
                      C_INSERTED, C_N, C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, FED, FULL, HELD_X,
                      HELD_Y, LANDED, OK, P_A0, P_BENDING_PAPER, P_CA, P_CB, P_CN, P_DT, P_FEED,
-                     P_FEED_HELD, P_FEED_X, P_FEED_Y, P_FRICTION_MODEL, P_G, P_GROUND,
+                     P_FEED_HELD, P_FEED_X, P_FEED_Y, P_FRICTION_MODEL, P_G, P_GROUND, P_GX,
                      P_INSERT_MATCHED, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_RAMP_TIME,
                      P_TOUCH_GAP, P_V0)
 
@@ -82,7 +82,7 @@ def _insert_if_due(s, p):
     # stretch and the new bending angle at the old top particle.
     m = p[P_MASS]
     stretch = new_len - p[P_A0]
-    e = 0.5 * m * (s.vel[n, 0] ** 2 + s.vel[n, 1] ** 2) + m * p[P_G] * ny
+    e = 0.5 * m * (s.vel[n, 0] ** 2 + s.vel[n, 1] ** 2) + m * (p[P_G] * ny - p[P_GX] * nx)
     e += 0.5 * p[P_KA] * stretch * stretch
     if top >= 1:
         theta = bending.turning_angle(s.pos[top, 0] - s.pos[top - 1, 0],
@@ -212,6 +212,7 @@ def advance(s, p, nsteps):
     lam = p[P_LAMBDA]
     m = p[P_MASS]
     weight = m * p[P_G]
+    pull = m * p[P_GX]
     k_c = p[P_KC]
     c_n = p[P_CN]
     mu_f = p[P_MU_F]
@@ -248,7 +249,7 @@ def advance(s, p, nsteps):
             else:
                 rx = 0.0
                 ry = 0.0
-            a, b, c, d = _update(s, i, rx - prev_x, ry - prev_y - weight, lam, m, ground,
+            a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m, ground,
                                  k_c, c_n, mu_f, model, dt, gap, t)
             prev_x = rx
             prev_y = ry
