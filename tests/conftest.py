@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: A coarse, soft-contact version of the paper's dynamic case: seconds, not minutes.
 #: k_c = 10 k_a instead of 1000 k_a allows a 10x larger dt; the mechanics under test
 #: (feeding, ledger, I/O) do not depend on it.
-FAST = ["numerics.spacing_lc=0.25", "numerics.contact_stiffness_factor=10",
+FAST = ["numerics.spacing_lc=0.125", "numerics.contact_stiffness_factor=10",
         "run.frames=12", "run.fed_length_lc=1.0"]
 
 

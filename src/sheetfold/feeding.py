@@ -14,9 +14,11 @@ Start-ups (``start``):
   lower end resting on the ground; the feed speed rises smoothly to V0 while
   ``ramp_length_lc`` l_c is fed.  Avoids the violent collapse of the paper's start.
 
-Both carry the symmetry-breaking ``perturbation``: the sheet is bent as
-``x(s) = A (1 - cos(pi s / 2H))`` (s from the feed), so it stays vertical at the feed and
-meets the ground at the angle ``perturbation`` [rad]; its sign picks the first fold's side.
+Both carry the symmetry-breaking ``perturbation``: the sheet's angle from the vertical is
+``phi(s) = perturbation cos(pi s / 2L)`` (s from the lower end, L up to the held part),
+so it is vertical at the feed and meets the ground at the angle ``perturbation`` [rad];
+a positive value puts the lower end at x > 0, and the first fold falls on that side.  Segment lengths are unchanged by the bend, so the start stays unstressed
+(paper) or in hanging equilibrium (ramp).
 """
 
 from __future__ import annotations
@@ -72,18 +74,19 @@ def initial_state(problem: Problem) -> tuple[st.State, np.ndarray]:
     else:
         seg_len = np.full(n - 1, a0)
         velocity = -feed.speed
-    y = np.concatenate([[0.0], np.cumsum(seg_len)])
-    # arclength from the feed, for the perturbation's bend
-    s_from_feed = y[-1] - y
-    amplitude = 2.0 * y[-1] * opts.perturbation / math.pi
-    x = amplitude * (1.0 - np.cos(0.5 * math.pi * s_from_feed / y[-1]))
-    pos = np.column_stack([x, y])
+    # tangent angle from the vertical: the perturbation at the ground, zero at the feed;
+    # built segment by segment so the lengths (and so the tensions) are exactly as above
+    held = held_count(problem)
+    s_mid = np.minimum((np.arange(n - 1) + 0.5) / (n - held), 1.0)  # held part: vertical
+    phi = opts.perturbation * np.cos(0.5 * math.pi * s_mid)
+    steps = seg_len[:, None] * np.column_stack([-np.sin(phi), np.cos(phi)])
+    pos = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    pos[:, 0] -= pos[-1, 0]
+    y = pos[:, 1]
     vel = np.zeros_like(pos)
     vel[:, 1] = velocity
-    held = held_count(problem)
     flags = np.zeros(n, dtype=np.uint8)
     flags[n - held:] = st.HELD_X | st.HELD_Y | st.FED
-    pos[n - held:, 0] = 0.0
     fed_total = (problem.run.fed_length if problem.run.fed_length is not None
                  else feed.speed * problem.run.duration)
     # room for the whole run: 10% extra covers segments compressed below a0
