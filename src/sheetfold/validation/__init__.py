@@ -1,0 +1,14 @@
+"""Validations of the particle model against the appendices of Pan, Phani & Green (2020).
+
+* :mod:`.elastica`: Appendix B / Fig. 11, the clamped-clamped extensible elastica under end
+  shortening, solved by shooting, against the particle film relaxed quasi-statically.
+* :mod:`.damped_beam`: Appendix C / Tables II-IV, a simply supported Kelvin-Voigt beam
+  released from its first mode: damped frequency and damping ratio against theory.
+* :mod:`.cli`: ``sheetfold validate elastica`` and ``sheetfold validate damped-beam``.
+
+Results, commands and the discussion of every discrepancy: ``docs/validation.md``.
+"""
+
+from . import damped_beam, elastica
+
+__all__ = ["damped_beam", "elastica"]

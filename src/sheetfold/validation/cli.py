@@ -1,0 +1,248 @@
+"""``sheetfold validate elastica`` and ``sheetfold validate damped-beam``.
+
+Each prints a table with PASS/FAIL per row (``--json``: ``{"rows": [...], ...}`` on stdout,
+the table on stderr) and writes a figure.  A failed tolerance is reported, not an error:
+the exit status is 0; bad options exit 2 through :class:`~sheetfold.params.ParameterError`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from ..params import ParameterError
+
+DEFAULT_FIGURES = {"elastica": "docs/validation/elastica.png",
+                   "damped-beam": "docs/validation/damped_beam.png"}
+
+
+def _positive(flag: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(flag, value, "a finite number > 0")
+    return value
+
+
+def _numbers(flag: str, values: list[str] | None, default, *, integer: bool = False,
+             minimum: float = 0.0) -> list:
+    """Repeatable, comma-separated list option; 'none' gives an empty list."""
+    if values is None:
+        return list(default)
+    out: list = []
+    for chunk in values:
+        for tok in chunk.split(","):
+            tok = tok.strip()
+            if not tok:
+                continue
+            if tok.lower() == "none":
+                continue
+            try:
+                v = int(tok) if integer else float(tok)
+            except ValueError:
+                raise ParameterError(flag, tok, "an integer" if integer else "a number") from None
+            if not (math.isfinite(v) and v >= minimum):
+                raise ParameterError(flag, v, f">= {minimum:g}")
+            out.append(v)
+    return out
+
+
+def _material(parser: argparse.ArgumentParser, defaults: dict) -> None:
+    g = parser.add_argument_group("material and geometry (SI)")
+    g.add_argument("--youngs-modulus", type=float, default=defaults["youngs_modulus"],
+                   help="E [Pa] (default %(default)g)")
+    g.add_argument("--density", type=float, default=defaults["density"],
+                   help="rho [kg/m^3] (default %(default)g)")
+    g.add_argument("--length", type=float, default=defaults["length"],
+                   help="L0 [m] (default %(default)g)")
+    g.add_argument("--width", type=float, default=defaults["width"],
+                   help="w [m] (default %(default)g)")
+    g.add_argument("--thickness", type=float, default=defaults["thickness"],
+                   help="h [m] (default %(default)g)")
+
+
+def _output(parser: argparse.ArgumentParser, name: str) -> None:
+    parser.add_argument("--json", action="store_true",
+                        help="print the results as JSON on stdout (the table goes to stderr)")
+    parser.add_argument("--figure", default=DEFAULT_FIGURES[name],
+                        help="PNG to write (default %(default)s)")
+    parser.add_argument("--no-figure", action="store_true", help="write no figure")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("validate", help="the paper's appendix validations (B, C)",
+                              description="Validations of the particle model against "
+                                          "Appendices B and C of Pan, Phani & Green (2020).")
+    sub = p.add_subparsers(dest="validation", required=True)
+
+    from .damped_beam import TABLE_III
+    from .elastica import PAPER_PARTICLES
+
+    e = sub.add_parser("elastica", help="Appendix B / Fig. 11: clamped film under end shortening",
+                       description="Clamped-clamped extensible elastica (shooting) vs the "
+                                   "particle film relaxed quasi-statically, up to self-contact.")
+    _material(e, {**TABLE_III, "thickness": 0.025, "length": 1.0})
+    e.add_argument("--viscosity", type=float, default=0.0,
+                   help="kinematic viscosity nu = mu/rho [m^2/s] (default 0; damps the "
+                        "relaxation, does not change the equilibrium)")
+    e.add_argument("--particles", type=int, default=PAPER_PARTICLES,
+                   help="odd number of particles (default %(default)s)")
+    e.add_argument("--end-shortening", action="append", metavar="LIST",
+                   help="Delta L/L0 values (comma-separated, repeatable; default 0.01, 0.02, "
+                        "0.05, 0.1, 0.15, ... and one just before self-contact)")
+    e.add_argument("--numerical-damping", type=float, default=0.001,
+                   help="lambda per step of Eq. 8 during relaxation (default %(default)g, paper)")
+    e.add_argument("--critical-multiple", type=float, default=None,
+                   help="instead of --numerical-damping: damping rate in units of the "
+                        "critical rate 2 omega_1 of the straight film's first mode")
+    _output(e, "elastica")
+    e.set_defaults(func=cmd_elastica)
+
+    b = sub.add_parser("damped-beam", help="Appendix C / Tables II, IV: released first mode",
+                       description="Simply supported Kelvin-Voigt beam released from a "
+                                   "half-sine: damped frequency and damping ratio vs theory.")
+    _material(b, TABLE_III)
+    b.add_argument("--viscosity", action="append", metavar="LIST",
+                   help="kinematic viscosity nu = mu/rho [m^2/s], comma-separated or repeated: "
+                        "the Table II rows (default 0,10,2000,4000,8000)")
+    b.add_argument("--particles", type=int, default=51,
+                   help="particles for the Table II rows (odd, default %(default)s)")
+    b.add_argument("--convergence", action="append", metavar="LIST",
+                   help="particle counts of the Table IV convergence rows (default 21,51,71; "
+                        "'none' for no convergence rows)")
+    b.add_argument("--convergence-viscosity", type=float, default=2000.0,
+                   help="nu of the convergence rows [m^2/s] (default %(default)g)")
+    _output(b, "damped-beam")
+    b.set_defaults(func=cmd_damped_beam)
+
+
+def _emit(args, result: dict, table: list[str]) -> None:
+    text = "\n".join(table)
+    if args.json:
+        print(text, file=sys.stderr)
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(text)
+
+
+def _figure(args, plot, *a) -> None:
+    if args.no_figure:
+        return
+    path = Path(args.figure)
+    if not path.parent.exists():
+        raise ParameterError("--figure", str(path), "a path in an existing folder")
+    plot(*a, path)
+    print(f"figure: {path}", file=sys.stderr)
+
+
+def _pf(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def cmd_elastica(args: argparse.Namespace) -> int:
+    from ..params import Sheet
+    from . import elastica as el
+
+    for flag in ("youngs_modulus", "density", "length", "width", "thickness"):
+        _positive("--" + flag.replace("_", "-"), getattr(args, flag))
+    if not (math.isfinite(args.viscosity) and args.viscosity >= 0):
+        raise ParameterError("--viscosity", args.viscosity, "a finite number >= 0 [m^2/s]")
+    if args.particles < 5 or args.particles % 2 == 0:
+        raise ParameterError("--particles", args.particles, "an odd integer >= 5")
+    if not 0 < args.numerical_damping < 1:
+        raise ParameterError("--numerical-damping", args.numerical_damping, "in (0, 1)")
+    if args.critical_multiple is not None:
+        _positive("--critical-multiple", args.critical_multiple)
+    loads = None
+    if args.end_shortening is not None:
+        loads = _numbers("--end-shortening", args.end_shortening, [])
+        if not loads:
+            raise ParameterError("--end-shortening", args.end_shortening, "at least one value")
+    sheet = Sheet(youngs_modulus=args.youngs_modulus, thickness=args.thickness,
+                  density=args.density, viscosity=args.density * args.viscosity,
+                  width=args.width)
+    relax = el.Relaxation(numerical_damping=args.numerical_damping,
+                          critical_multiple=args.critical_multiple)
+
+    def progress(p):
+        print(f"  Delta L/L0 = {p.end_shortening:.4g}: zeta/h = {p.deflection:.6g} "
+              f"({p.steps} steps{'' if p.relaxed else ', NOT RELAXED'})", file=sys.stderr)
+
+    print(f"elastica: L0/h = {args.length / args.thickness:g}, {args.particles} particles",
+          file=sys.stderr)
+    result, extras = el.validate(sheet, args.length, args.particles, loads, relax,
+                                 progress=progress)
+    c = result["contact"]
+    table = [f"Appendix B, clamped film L0/h = {result['film']['slenderness']:g}, "
+             f"N = {args.particles}: critical Delta L/L0 = {result['critical_end_shortening']:.6g}, "
+             f"self-contact at Delta L/L0 = {c['end_shortening']:.6f} (zeta/h = "
+             f"{c['deflection']:.4f})",
+             f"{'Delta L/L0':>10} {'zeta/h theory':>14} {'zeta/h sim':>11} {'error':>8} "
+             f"{'vs L0-a0':>9}  result (|error| < {100 * result['tolerance']:g} %)"]
+    for r in result["rows"]:
+        table.append(f"{r['end_shortening']:10.4g} {r['deflection_theory']:14.5f} "
+                     f"{r['deflection_sim']:11.5f} {100 * r['error']:7.3f}% "
+                     f"{100 * r['error_effective_length']:8.4f}%  {_pf(r['pass'])}")
+    table.append(f"max |error| = {100 * result['max_abs_error']:.3f} %: {_pf(result['pass'])}")
+    _figure(args, el.plot, result, extras)
+    _emit(args, result, table)
+    return 0
+
+
+def cmd_damped_beam(args: argparse.Namespace) -> int:
+    from . import damped_beam as db
+
+    for flag in ("youngs_modulus", "density", "length", "width", "thickness"):
+        _positive("--" + flag.replace("_", "-"), getattr(args, flag))
+    beam = db.Beam(args.youngs_modulus, args.density, args.length, args.width, args.thickness)
+    viscosities = _numbers("--viscosity", args.viscosity, db.TABLE_II_VISCOSITIES)
+    if not viscosities:
+        raise ParameterError("--viscosity", args.viscosity, "at least one value")
+    convergence = _numbers("--convergence", args.convergence, db.TABLE_IV_PARTICLES,
+                           integer=True, minimum=5)
+    for n in [args.particles] + convergence:
+        if n < 5 or n % 2 == 0:
+            flag = "--particles" if n == args.particles else "--convergence"
+            raise ParameterError(flag, n, "an odd integer >= 5")
+    if not (math.isfinite(args.convergence_viscosity) and args.convergence_viscosity >= 0):
+        raise ParameterError("--convergence-viscosity", args.convergence_viscosity, ">= 0")
+    for nu in viscosities + [args.convergence_viscosity]:
+        if db.theory(beam, nu).damping_ratio >= 0.9:
+            raise ParameterError("--viscosity", nu,
+                                 f"below {0.9 * nu / db.theory(beam, nu).damping_ratio:.4g} m^2/s",
+                                 "mode 1 must be under-damped (zeta_1 < 0.9) to show peaks")
+
+    def progress(r):
+        print(f"  nu = {r['viscosity']:g} m^2/s, N = {r['particles']}: f_d = "
+              f"{r['frequency_sim_hz']:.5f} Hz, zeta_1 = {r['damping_ratio_sim']:.6f} "
+              f"({r['steps']} steps, {r['wall_seconds']:.1f} s)", file=sys.stderr)
+
+    result, runs = db.validate(beam, viscosities, args.particles, convergence,
+                               args.convergence_viscosity, progress=progress)
+    tol = result["tolerance"]
+    head = (f"{'nu m^2/s':>9} {'N':>3} {'f_d theory':>11} {'f_d sim':>10} {'err':>8} "
+            f"{'zeta theory':>12} {'zeta sim':>10} {'err':>9}  result")
+    table = [f"Appendix C, Table II (N = {args.particles}); pass: |f_d error| <= "
+             f"{100 * tol['frequency_relative']:g} %, |zeta error| <= "
+             f"{100 * tol['damping_ratio_relative']:g} % of theory + {tol['damping_ratio_absolute']:g}",
+             head]
+
+    def line(r):
+        ez = (f"{100 * r['error_damping_ratio']:8.3f}%" if r["error_damping_ratio"] is not None
+              else f"{r['error_damping_ratio_abs']:9.1e}")
+        return (f"{r['viscosity']:9g} {r['particles']:3d} {r['frequency_theory_hz']:11.4f} "
+                f"{r['frequency_sim_hz']:10.4f} {100 * r['error_frequency']:7.3f}% "
+                f"{r['damping_ratio_theory']:12.6f} {r['damping_ratio_sim']:10.6f} {ez}  "
+                f"{_pf(r['pass'])}")
+    table += [line(r) for r in result["rows"]]
+    if result["convergence"]:
+        table += [f"Table IV, convergence at nu = {args.convergence_viscosity:g} m^2/s", head]
+        table += [line(r) for r in result["convergence"]]
+    allrows = result["rows"] + result["convergence"]
+    table.append(f"all rows: {_pf(all(r['pass'] for r in allrows))}")
+    result["pass"] = all(r["pass"] for r in allrows)
+    _figure(args, db.plot, result, runs)
+    _emit(args, result, table)
+    return 0
