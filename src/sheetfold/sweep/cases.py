@@ -1,0 +1,220 @@
+"""Cases: identity (a hash of the resolved run and the package version), folders, records.
+
+A case's outputs live in ``DIR/cases/<id>/``: the run's ``trajectory.h5``, ``summary.json``,
+``config.json``, ``checkpoint.npz`` and the sweep's ``case.json``, which records the inputs,
+the status and the error.  A case is *finished* iff its ``case.json`` has ``"final": true``
+(completed, or failed with its error recorded); every file is written atomically, so an
+interrupted sweep leaves no half-written record.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import tempfile
+import traceback
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from .. import __version__, config, io
+from ..params import ParameterError, Problem
+
+CASE_JSON = "case.json"
+TASK_JSON = "task.json"
+CASES = "cases"
+#: statuses that finish a case; all but "completed" are failures
+FINAL = ("completed", "unstable", "invalid", "error", "killed", "timeout")
+FAILED = tuple(s for s in FINAL if s != "completed")
+#: id length (hex digits of the sha256)
+ID_LENGTH = 16
+
+#: the steady-fold metrics of ``summary.json`` ``steady`` (always columns, NaN if absent)
+STEADY = ("fold_length_lc", "fold_width_lc", "fold_height_lc", "morphology", "n_folds",
+          "fold_length", "fold_width", "fold_height")
+#: run stats copied from ``summary.json`` ``stats``
+STATS = ("simulated_seconds", "wall_seconds", "steps", "dt", "n_particles",
+         "ns_per_particle_step", "particle_steps", "max_bending_angle_deg")
+#: resolved inputs (SI, then groups) of every case
+RESOLVED = ("youngs_modulus", "thickness", "density", "viscosity", "gravity", "height",
+            "speed", "l_c", "height_lc", "froude", "viscosity_ratio", "spacing_lc")
+UNITS = {
+    "youngs_modulus": "Pa", "thickness": "m", "density": "kg/m^3", "viscosity": "Pa s",
+    "gravity": "m/s^2", "height": "m", "speed": "m/s", "l_c": "m", "height_lc": "1",
+    "froude": "1", "viscosity_ratio": "1", "spacing_lc": "1", "fold_length_lc": "1",
+    "fold_width_lc": "1", "fold_height_lc": "1", "fold_length": "m", "fold_width": "m",
+    "fold_height": "m", "simulated_seconds": "s", "wall_seconds": "s", "dt": "s",
+    "case_wall_seconds": "s", "ns_per_particle_step": "ns",
+    "max_bending_angle_deg": "degree",
+}
+LONG_NAMES = {
+    "fold_length_lc": "l_f / l_c", "fold_width_lc": "w_f / l_c", "fold_height_lc": "h_f / l_c",
+    "fold_length": "fold length l_f", "fold_width": "fold width w_f",
+    "fold_height": "fold height h_f", "froude": "V0 / sqrt(g H)", "height_lc": "H / l_c",
+    "viscosity_ratio": "mu / mu_*", "spacing_lc": "a0 / l_c", "l_c": "gravito-bending length",
+    "speed": "feed speed V0", "height": "feed height H", "viscosity": "viscosity mu",
+}
+
+
+def canonical(obj: Any) -> str:
+    """Canonical JSON: sorted keys, no spaces, floats as their shortest exact repr."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=io._jsonable)
+
+
+def case_id(problem: Problem, version: str = __version__) -> str:
+    """sha256 of the resolved configuration and the package version, 16 hex digits."""
+    text = canonical({"sheetfold_version": version, "problem": problem.as_dict()})
+    return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
+
+
+def invalid_id(run: dict[str, Any], version: str = __version__) -> str:
+    """The id of a case whose configuration does not resolve: a hash of its inputs."""
+    text = canonical({"sheetfold_version": version, "invalid": run})
+    return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
+
+
+def resolved_inputs(problem: Problem) -> dict[str, Any]:
+    d = problem.derived
+    s, f = problem.sheet, problem.feed
+    return {"youngs_modulus": s.youngs_modulus, "thickness": s.thickness, "density": s.density,
+            "viscosity": s.viscosity, "gravity": s.gravity, "height": f.height,
+            "speed": f.speed, "l_c": d.gravitobending_length, "height_lc": d.height_lc,
+            "froude": d.froude, "viscosity_ratio": d.viscosity_ratio,
+            "spacing_lc": d.spacing_lc}
+
+
+@dataclass
+class Task:
+    """One case of a sweep: where it sits (coords), what it sets, and its resolved run."""
+
+    id: str
+    coords: dict[str, Any]
+    assign: dict[str, Any]
+    parameters: dict[str, Any] | None  #: problem.as_dict(); None if invalid
+    resolved: dict[str, Any] = field(default_factory=dict)
+    error: dict[str, Any] | None = None  #: why the configuration is invalid
+    tag: Any = None  #: the planner's label (bisection group and position)
+    index: int = 0
+
+    @classmethod
+    def make(cls, run: dict[str, Any], coords: dict[str, Any], assign: dict[str, Any],
+             **kw: Any) -> "Task":
+        try:
+            problem = config.from_dict(run)
+        except ParameterError as e:
+            return cls(id=invalid_id(run), coords=coords, assign=assign, parameters=None,
+                       error={"type": "ParameterError", "message": str(e),
+                              "key": e.key, "valid": e.valid}, **kw)
+        return cls(id=case_id(problem), coords=coords, assign=assign,
+                   parameters=problem.as_dict(), resolved=resolved_inputs(problem), **kw)
+
+    def payload(self, analyse: bool = True) -> dict[str, Any]:
+        """What a worker needs to run the case (JSON-able, small)."""
+        return {"id": self.id, "sheetfold_version": __version__, "coords": self.coords,
+                "assign": self.assign, "parameters": self.parameters, "analyse": analyse}
+
+
+def now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def case_dir(out: Path, cid: str) -> Path:
+    return Path(out) / CASES / cid
+
+
+def read_record(folder: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads((Path(folder) / CASE_JSON).read_text())
+    except (FileNotFoundError, json.JSONDecodeError, NotADirectoryError):
+        return None
+
+
+def is_finished(record: dict[str, Any] | None) -> bool:
+    return bool(record) and bool(record.get("final")) and record.get("status") in FINAL
+
+
+def write_record(folder: Path, record: dict[str, Any]) -> None:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    io.write_json_atomic(folder / CASE_JSON, record)
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
+def wipe(folder: Path) -> None:
+    """Remove a case folder (``--force``, or a broken partial run)."""
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def base_record(payload: dict[str, Any], status: str, *, final: bool, message: str = "",
+                error: dict[str, Any] | None = None, **extra: Any) -> dict[str, Any]:
+    return {"id": payload["id"], "sheetfold_version": __version__, "status": status,
+            "final": final, "message": message, "error": error,
+            "coords": payload.get("coords", {}), "assign": payload.get("assign", {}),
+            "parameters": payload.get("parameters"), **extra}
+
+
+def error_info(exc: BaseException, with_traceback: bool = True) -> dict[str, Any]:
+    info = {"type": type(exc).__name__, "message": str(exc)}
+    if with_traceback:
+        info["traceback"] = "".join(traceback.format_exception(exc))
+    return info
+
+
+def compact_summary(summary: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The parts of summary.json a record keeps (not the touchdown lists)."""
+    if not summary:
+        return None
+    out = {k: summary.get(k) for k in ("status", "message", "derived", "stats", "energy",
+                                        "steady", "warnings", "analysis_error") if k in summary}
+    folds = summary.get("folds") or {}
+    out["folds"] = {k: folds[k] for k in ("touchdowns", "n_folds", "error") if k in folds}
+    return out
+
+
+def _scalar(v: Any) -> bool:
+    return v is None or isinstance(v, (bool, int, float, str))
+
+
+def row(task: Task, record: dict[str, Any] | None) -> dict[str, Any]:
+    """One row of ``cases.csv``: id, inputs, status, steady fold metrics, run stats."""
+    rec = record or {}
+    err = rec.get("error") or task.error or {}
+    r: dict[str, Any] = {"id": task.id, "status": rec.get("status", "pending")}
+    r.update(task.coords)
+    for k in RESOLVED:
+        if k not in r:
+            r[k] = task.resolved.get(k, math.nan)
+    summ = rec.get("summary") or {}
+    steady = summ.get("steady") or {}
+    for k in STEADY:
+        r[k] = steady.get(k, "" if k == "morphology" else math.nan)
+        if r[k] is None:
+            r[k] = "" if k == "morphology" else math.nan
+    for k, v in steady.items():  # any further scalar metric the analysis reports
+        if k not in r and _scalar(v) and k not in task.coords:
+            r[k] = math.nan if v is None else v
+    stats = summ.get("stats") or {}
+    for k in STATS:
+        r[k] = stats.get(k, math.nan)
+    r["touchdowns"] = (summ.get("folds") or {}).get("touchdowns", math.nan)
+    if r["touchdowns"] is None:
+        r["touchdowns"] = math.nan
+    r["case_wall_seconds"] = rec.get("wall_seconds", math.nan)
+    r["error_type"] = err.get("type", "")
+    msg = err.get("message", "")
+    r["error"] = msg.strip().splitlines()[0] if msg.strip() else ""
+    r["host"] = rec.get("host", "")
+    r["path"] = f"{CASES}/{task.id}"
+    return r
