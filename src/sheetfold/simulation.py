@@ -117,6 +117,8 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
                 steps0, n0 = int(s.counts[st.C_STEPS]), s.n
                 if method.advance(s, p, target - steps0) == st.FULL:
                     s = s.grown(2 * len(s.pos))
+                elif int(s.counts[st.C_STEPS]) == steps0:
+                    raise RuntimeError(f"method {method.name!r} made no progress")
                 clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + s.n)
             clock.wall += _time.perf_counter() - start
             e = energy.budget(s, p, stored0)
