@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "sheetfold.plotting",
     "sheetfold.validation.cli",
     "sheetfold.sweep.cli",
+    "sheetfold.studies.options",
 ]
 
 

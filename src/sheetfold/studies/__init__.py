@@ -1,0 +1,1 @@
+"""Studies built on the simulator: the model options' effects, the paper's experiments."""

@@ -1,0 +1,155 @@
+"""What each open modelling choice does: the dynamic case run with every option at its
+default, at the paper-literal value one at a time, and all paper-literal together.
+
+    sheetfold options-study [--fed-length-lc 12] [--out docs/options] [--jobs 2]
+
+Writes ``OUT/options.json`` and ``OUT/options.md`` (the table in docs/model.md).  Measured
+per variant (definitions in docs/model.md):
+
+* ``max_bending_angle_deg``: the 30-degree rule;
+* ``landed_drift_lc``: the largest x-displacement, between mid-run and the end, of particles
+  lying on the ground at both times (creep/slip of sheet that should be at rest);
+* ``airborne_landed_fraction``: of the particles that have touched the ground and sit
+  behind the active fold, the fraction above the ground at the end (bouncing contact);
+* ``feed_kick_v0``: the largest lateral speed of the 10 free particles below the feed, / V0;
+* ``budget_residual``: energy budget residual / energy input;
+* touchdowns, the fold metrics when the fold analysis is available, wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..params import OPTION_CHOICES
+
+ROOT_EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "dynamic.toml"
+
+
+def variants() -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {"default": []}
+    for name, (_, paper, default) in OPTION_CHOICES.items():
+        if paper != default:
+            out[f"{name}={paper}"] = [f'numerics.{name}="{paper}"']
+    out["contact_damping_ratio=0"] = ["numerics.contact_damping_ratio=0"]
+    out["all paper-literal"] = [o for v in list(out.values())[1:] for o in v]
+    return out
+
+
+def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -> dict[str, Any]:
+    l_c = problem.derived.gravitobending_length
+    tol = 0.005 * l_c
+    final = frames_pos[-1]
+    mid = frames_pos[len(frames_pos) // 2]
+    k = len(mid)
+    on_both = (mid[:, 1] < tol) & (final[:k, 1] < tol)
+    drift = float(np.abs(final[:k, 0] - mid[:, 0])[on_both].max() / l_c) if on_both.any() else 0.0
+    from .. import state as st
+
+    flags = result.state.flags[: result.state.n]
+    landed = (flags & st.LANDED) > 0
+    idx = np.flatnonzero(landed)
+    # behind the active fold: landed particles more than one fold (10 l_c) of sheet back
+    behind = idx[idx < idx.max() - int(10 * l_c / problem.numerics.spacing)] if len(idx) else idx
+    airborne = float((final[behind, 1] > tol).mean()) if len(behind) else float("nan")
+    e = result.summary["energy"]
+    row = {
+        "max_bending_angle_deg": result.summary["stats"]["max_bending_angle_deg"],
+        "landed_drift_lc": drift,
+        "airborne_landed_fraction": airborne,
+        "feed_kick_v0": max(kicks) / problem.feed.speed if kicks else float("nan"),
+        "budget_residual": e["residual"] / max(abs(e["input_total"]), 1e-300),
+        "touchdowns": result.summary["folds"]["touchdowns"],
+        "wall_seconds": result.summary["stats"]["wall_seconds"],
+    }
+    steady = result.summary.get("steady")
+    if steady:
+        for key in ("fold_length_lc", "fold_width_lc", "fold_height_lc", "morphology", "n_folds"):
+            row[key] = steady.get(key)
+    return row
+
+
+def run_variant(args: tuple[str, list[str], float]) -> tuple[str, dict[str, Any]]:
+    from .. import config
+    from ..cli import _analyser
+    from ..simulation import UnstableRunError, simulate
+
+    name, overrides, fed = args
+    problem = config.load(ROOT_EXAMPLE, [*overrides, f"run.fed_length_lc={fed}", "run.frames=200"])
+    frames: list[np.ndarray] = []
+    kicks: list[float] = []
+
+    def on_frame(s):
+        n = s.n
+        frames.append(s.pos[:n].copy())
+        kicks.append(float(np.abs(s.vel[max(n - 12, 0): n - 2, 0]).max()))
+
+    try:
+        result = simulate(problem, on_frame=on_frame, analyse=_analyser())
+    except UnstableRunError as err:
+        return name, {"status": "unstable", "message": str(err)}
+    row = {"overrides": overrides, "status": result.status, **measure(problem, result, frames, kicks)}
+    return name, row
+
+
+COLUMNS = [("max_bending_angle_deg", "max angle [deg]", "{:.1f}"),
+           ("landed_drift_lc", "landed drift [l_c]", "{:.2e}"),
+           ("airborne_landed_fraction", "landed but airborne", "{:.3f}"),
+           ("feed_kick_v0", "feed kick [V0]", "{:.2f}"),
+           ("budget_residual", "budget residual", "{:.1e}"),
+           ("touchdowns", "touchdowns", "{}"),
+           ("fold_length_lc", "l_f [l_c]", "{:.2f}"),
+           ("fold_width_lc", "w_f [l_c]", "{:.2f}"),
+           ("fold_height_lc", "h_f [l_c]", "{:.2f}"),
+           ("morphology", "morphology", "{}")]
+
+
+def table(rows: dict[str, dict[str, Any]]) -> str:
+    cols = [c for c in COLUMNS if any(c[0] in r for r in rows.values())]
+    lines = ["| variant | " + " | ".join(c[1] for c in cols) + " |",
+             "|---|" + "---|" * len(cols)]
+    for name, r in rows.items():
+        cells = []
+        for key, _, fmt in cols:
+            v = r.get(key)
+            cells.append("-" if v is None else (fmt.format(v) if not isinstance(v, str) else v))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def cmd(args: argparse.Namespace) -> int:
+    from ..io import write_json_atomic
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(name, ov, args.fed_length_lc) for name, ov in variants().items()]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        rows = dict(pool.map(run_variant, jobs))
+    write_json_atomic(out / "options.json", {"fed_length_lc": args.fed_length_lc,
+                                             "case": str(ROOT_EXAMPLE.name), "rows": rows})
+    text = (f"Dynamic case ({ROOT_EXAMPLE.name}), {args.fed_length_lc:g} l_c fed. "
+            "Made by `sheetfold options-study`.\n\n" + table(rows))
+    tmp = out / "options.md.tmp"
+    tmp.write_text(text)
+    tmp.replace(out / "options.md")
+    print(text)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("options-study",
+                              help="measure the effect of each modelling option (docs/model.md)")
+    p.add_argument("--fed-length-lc", type=float, default=12.0)
+    p.add_argument("--out", default="docs/options")
+    p.add_argument("--jobs", type=int, default=2)
+    p.set_defaults(func=cmd)
+
+
+if __name__ == "__main__":
+    sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=12.0, jobs=2)))
