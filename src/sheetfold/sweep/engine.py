@@ -735,16 +735,20 @@ def _run(spec: sp.SweepSpec, out: Path, *, scheduler, workers, force, retry_fail
                 ran += 1
             refresh()
             for cid, rec in ex.poll(0.5):
-                if rec is None or not cases.is_finished(rec):
-                    continue
+                if rec is None or not cases.is_finished(rec):  # defensive: never wait forever
+                    msg = "the case ended without a final record"
+                    rec = cases.base_record(payloads[cid], "error", final=True, message=msg,
+                                            error={"type": "Error", "message": msg},
+                                            finished=cases.now())
+                    cases.write_record(cases.case_dir(out, cid), rec)
                 known[cid] = rec
                 for task in waiting.pop(cid, []):
                     deliver(task, rec)
-            refresh()
             if time.monotonic() - last_table > TABLE_INTERVAL:
                 results.write_tables(out, spec, _ordered(delivered, waiting, queue), None,
                                      dataset=False)
                 last_table = time.monotonic()
+        refresh()
     except KeyboardInterrupt:
         interrupted = True
         ex.stop()
