@@ -354,11 +354,13 @@ class Problem:
         if self.numerics.spacing > self.feed.height / 4:
             raise ParameterError("numerics.spacing", self.numerics.spacing,
                                  f"<= feed.height/4 = {self.feed.height / 4:.4g} m")
-        if self.numerics.dt is not None and self.numerics.dt > d.dt_stable:
-            raise ParameterError(
-                "numerics.dt", self.numerics.dt, f"<= {d.dt_stable:.4g} s",
-                f"stability limit of semi-implicit Euler, set by the {d.dt_limiting_term} term; "
-                "use dt = \"auto\"")
+        from .integrators import METHODS
+
+        method = METHODS[self.numerics.method]
+        limit, why = method.max_dt(d)
+        if self.numerics.dt is not None and self.numerics.dt > limit:
+            raise ParameterError("numerics.dt", self.numerics.dt, f"<= {limit:.4g} s",
+                                 f"{why}; use dt = \"auto\"")
 
     @property
     def derived(self) -> Derived:

@@ -173,9 +173,9 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
     method = METHODS[numerics.method]
     if dt is None:
         dt = numerics.dt or method.auto_dt(d)
-    if dt > d.dt_stable:
-        raise ParameterError("numerics.dt", dt, f"<= {d.dt_stable:.4g} s",
-                             f"stability limit, set by the {d.dt_limiting_term} term")
+    limit, why = method.max_dt(d)
+    if dt > limit:
+        raise ParameterError("numerics.dt", dt, f"<= {limit:.4g} s", why)
     lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
     p = pack_params(sheet, numerics, chain.spacing, dt, lam, ground=ground, gravity=gravity,
                     gravity_angle=gravity_angle)

@@ -1,7 +1,8 @@
 """How the sheet moves: time integrators behind one small interface.
 
-A method is a class with ``name``, ``order``, ``auto_dt(derived) -> float`` and
-``advance(state, p, nsteps) -> status``; :data:`METHODS` maps ``[numerics] method`` to it.
+A method is a class with ``name``, ``order``, ``auto_dt(derived) -> float``,
+``max_dt(derived) -> (float, reason)`` and ``advance(state, p, nsteps) -> status``;
+:data:`METHODS` maps ``[numerics] method`` to it.
 """
 
 from __future__ import annotations

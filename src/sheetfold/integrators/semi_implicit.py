@@ -281,7 +281,14 @@ class SemiImplicitEuler:
 
     @staticmethod
     def auto_dt(derived: Derived) -> float:
+        """dt = "auto": DT_SAFETY x the stability limit."""
         return DT_SAFETY * derived.dt_stable
+
+    @staticmethod
+    def max_dt(derived: Derived) -> tuple[float, str]:
+        """The largest dt accepted, and what sets it (for the error message)."""
+        return derived.dt_stable, (f"stability limit of semi-implicit Euler, set by the "
+                                   f"{derived.dt_limiting_term} term")
 
     @staticmethod
     def advance(state, p, nsteps: int) -> int:
