@@ -321,8 +321,9 @@ class _progress_bar:
         rate = clock.wall / s.time if s.time > 0 else 0.0
         self.bar.set_postfix_str(f"touchdowns={int(s.counts[st.C_TOUCHDOWNS])}, "
                                  f"n={s.n}, {rate:.3g} wall s/sim s", refresh=False)
-        self.bar.update(round(s.time - self.shown, 6))
-        self.shown = s.time
+        now = min(s.time, self.bar.total)  # the last step may pass t_end by < dt
+        self.bar.update(round(now - self.shown, 6))
+        self.shown = now
 
     def close(self) -> None:
         self.bar.close()

@@ -1,7 +1,7 @@
 """What each open modelling choice does: the dynamic case run with every option at its
 default, at the paper-literal value one at a time, and all paper-literal together.
 
-    sheetfold options-study [--fed-length-lc 12] [--out docs/options] [--jobs 2]
+    sheetfold options-study [--fed-length-lc 40] [--out docs/options] [--jobs 2]
 
 Writes ``OUT/options.json`` and ``OUT/options.md`` (the table in docs/model.md).  Measured
 per variant (definitions in docs/model.md):
@@ -45,19 +45,22 @@ def variants() -> dict[str, list[str]]:
 def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -> dict[str, Any]:
     l_c = problem.derived.gravitobending_length
     tol = 0.005 * l_c
-    final = frames_pos[-1]
-    mid = frames_pos[len(frames_pos) // 2]
-    k = len(mid)
-    on_both = (mid[:, 1] < tol) & (final[:k, 1] < tol)
-    drift = float(np.abs(final[:k, 0] - mid[:, 0])[on_both].max() / l_c) if on_both.any() else 0.0
     from .. import state as st
 
+    final = frames_pos[-1]
+    mid = frames_pos[len(frames_pos) // 2]
+    # "behind the active fold": more than 10 l_c of sheet (one fold and more) below the
+    # highest landed particle at mid-run, so nothing but creep or bouncing can move it
     flags = result.state.flags[: result.state.n]
-    landed = (flags & st.LANDED) > 0
-    idx = np.flatnonzero(landed)
-    # behind the active fold: landed particles more than one fold (10 l_c) of sheet back
-    behind = idx[idx < idx.max() - int(10 * l_c / problem.numerics.spacing)] if len(idx) else idx
-    airborne = float((final[behind, 1] > tol).mean()) if len(behind) else float("nan")
+    landed = np.flatnonzero((flags & st.LANDED) > 0)
+    back = int(10 * l_c / problem.numerics.spacing)
+    k = len(mid)
+    mid_top = int(np.flatnonzero(mid[:, 1] < tol).max()) if (mid[:, 1] < tol).any() else 0
+    behind = np.arange(k) < mid_top - back
+    on_both = behind & (mid[:, 1] < tol) & (final[:k, 1] < tol)
+    drift = float(np.abs(final[:k, 0] - mid[:, 0])[on_both].max() / l_c) if on_both.any() else float("nan")
+    old = landed[landed < mid_top - back]
+    airborne = float((final[old, 1] > tol).mean()) if len(old) else float("nan")
     e = result.summary["energy"]
     row = {
         "max_bending_angle_deg": result.summary["stats"]["max_bending_angle_deg"],
@@ -145,11 +148,11 @@ def cmd(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("options-study",
                               help="measure the effect of each modelling option (docs/model.md)")
-    p.add_argument("--fed-length-lc", type=float, default=12.0)
+    p.add_argument("--fed-length-lc", type=float, default=40.0)
     p.add_argument("--out", default="docs/options")
     p.add_argument("--jobs", type=int, default=2)
     p.set_defaults(func=cmd)
 
 
 if __name__ == "__main__":
-    sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=12.0, jobs=2)))
+    sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=40.0, jobs=2)))
