@@ -122,3 +122,33 @@ def test_cli_unstable_exit_status(tmp_path, monkeypatch, capsys):
         args += ["--set", item]
     assert main(args) == 3
     assert "unstable" in capsys.readouterr().err
+
+
+def test_until_steady_stops_when_the_folds_agree(monkeypatch):
+    # The wiring: the run asks the fold tracker after each frame and stops when it says
+    # steady (the criterion itself is tested in test_folds.py).
+    from sheetfold.analysis import folds
+
+    calls = {"n": 0}
+
+    def steady_after_three(self, k=3, **kw):
+        calls["n"] += 1
+        return calls["n"] >= 3
+
+    monkeypatch.setattr(folds.FoldTracker, "steady_reached", steady_after_three)
+    problem = fast_problem("run.until=\"steady\"")
+    res = sf.simulate(problem)
+    assert res.status == "completed" and res.message.startswith("steady")
+    assert len(res.frames) == 4  # the initial frame and three
+    assert res.summary["stats"]["fed_length"] < problem.run.fed_length
+
+
+@pytest.mark.slow
+def test_until_steady_on_the_dynamic_case():
+    problem = sf.config.load(ROOT / "examples" / "dynamic.toml",
+                             ["run.until=\"steady\"", "run.fed_length_lc=120"])
+    from sheetfold.analysis.folds import summarise_run
+
+    res = sf.simulate(problem, analyse=summarise_run)
+    assert res.message.startswith("steady")
+    assert res.summary["steady"]["reached"]

@@ -55,6 +55,9 @@ KEYS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "duration": ("s", None, "stop after this simulated time"),
         "frames": ("-", 400, "frames written to the trajectory"),
         "checkpoint_seconds": ("s", 30.0, "wall time between checkpoints"),
+        "until": ("-", "length", "\"length\", or \"steady\": stop once the folds are steady "
+                  "(the fed length / duration is then the cap)"),
+        "steady_folds": ("-", 3, "until = steady: successive folds that must agree (5%)"),
     },
 }
 

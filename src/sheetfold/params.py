@@ -319,6 +319,10 @@ class Run:
     duration: float | None = None  #: or after this simulated time [s]
     frames: int = 400  #: frames written to the trajectory over the run
     checkpoint_seconds: float = 30.0  #: wall seconds between checkpoints
+    #: "length": run the whole fed length / duration; "steady": stop earlier, as soon as
+    #: ``steady_folds`` successive folds agree (the fold analysis' criterion)
+    until: str = "length"
+    steady_folds: int = 3
 
     def __post_init__(self) -> None:
         if (self.fed_length is None) == (self.duration is None):
@@ -332,6 +336,10 @@ class Run:
             raise ParameterError("run.frames", self.frames, "an integer >= 1")
         object.__setattr__(self, "checkpoint_seconds",
                            _positive("run.checkpoint_seconds", self.checkpoint_seconds))
+        _choice("run.until", self.until, ("length", "steady"))
+        if (isinstance(self.steady_folds, bool) or not isinstance(self.steady_folds, int)
+                or self.steady_folds < 2):
+            raise ParameterError("run.steady_folds", self.steady_folds, "an integer >= 2")
 
 
 @dataclass(frozen=True)

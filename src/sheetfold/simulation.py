@@ -104,6 +104,7 @@ def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> s
 
 def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: float,
            progress=None, on_frame: Callable[[st.State], None] | None = None,
+           stop: Callable[[st.State], str | None] | None = None,
            checkpoint: Callable[[st.State, _Clock], None] | None = None,
            checkpoint_seconds: float = math.inf) -> tuple[st.State, str, str]:
     """Advance to ``clock.total`` steps writing frames; returns (state, status, message)."""
@@ -131,6 +132,9 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
                 on_frame(s)
             if progress is not None:
                 progress(s, clock)
+            reason = stop(s) if stop is not None else None
+            if reason is not None:
+                return s, "completed", reason
             now = _time.perf_counter()
             if checkpoint is not None and (now - last_ckpt > checkpoint_seconds):
                 sink.flush()
@@ -268,9 +272,11 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         clock.frames_written = 1
 
     bar = _progress_bar(problem, clock, t_end) if progress else None
+    stop = _steady_stop(problem, out if resuming else None) if run.until == "steady" else None
     try:
         s, status, msg = _drive(s, p, method, clock, sink, stored0,
                                 progress=bar.update if bar else None, on_frame=on_frame,
+                                stop=stop,
                                 checkpoint=checkpoint if out is not None else None,
                                 checkpoint_seconds=run.checkpoint_seconds)
     finally:
@@ -305,6 +311,30 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     if status == "unstable":
         raise UnstableRunError(msg, result)
     return result
+
+
+def _steady_stop(problem: Problem, replay: Path | None) -> Callable[[st.State], str | None]:
+    """A stop test for ``until = "steady"``: the fold tracker fed each frame.
+
+    On a resumed run the frames already written are replayed into it first.
+    """
+    from .analysis.folds import FoldTracker
+
+    tracker = FoldTracker(problem.numerics.spacing, problem.derived.gravitobending_length)
+    k = problem.run.steady_folds
+    if replay is not None and (replay / io.TRAJECTORY).exists():
+        traj = io.Trajectory(replay)
+        for t, pos in traj.frames():
+            tracker.update(t, pos, traj.touchdown_time, traj.touchdown_index)
+
+    def stop(s: st.State) -> str | None:
+        times, index = _touchdowns(s)
+        tracker.update(s.time, s.pos[: s.n], times, index)
+        if tracker.steady_reached(k=k):
+            return f"steady: {k} successive folds agree (t = {s.time:.4g} s)"
+        return None
+
+    return stop
 
 
 class _progress_bar:
