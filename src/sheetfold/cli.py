@@ -22,6 +22,8 @@ COMMAND_MODULES = [
     "sheetfold.validation.cli",
     "sheetfold.sweep.cli",
     "sheetfold.studies.options",
+    "sheetfold.studies.reproduce",
+    "sheetfold.studies.predict",
 ]
 
 
