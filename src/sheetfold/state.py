@@ -4,7 +4,8 @@ A :class:`State` is a named tuple of a few arrays (numba passes it as one argume
 
 * ``pos``, ``vel``  (capacity, 2)  positions and velocities; rows ``[:n]`` are live
 * ``flags``         (capacity,)    per-particle bits: held x / held y / landed / fed
-* ``work``          (capacity, 5)  scratch: force (0:2) and segment table e_x, e_y, l (2:5)
+* ``work``          (WORK_ROWS, capacity)  scratch rows, one contiguous array per quantity
+  (segment unit vector, 1/length, tension, element shears, resultant force; see the kernel)
 * ``acc``           (ACC_SIZE,)    time, fed length and the running energy ledger
 * ``counts``        (COUNT_SIZE,)  integer counters: n, steps, touchdowns, ...
 * ``events``        (E, 2)         touchdown log: time, particle index
@@ -52,6 +53,8 @@ LEDGER = {
 C_N, C_STEPS, C_INSERTED, C_TOUCHDOWNS, C_TOP_LANDED = range(5)
 COUNT_SIZE = 5
 
+WORK_ROWS = 8
+
 # -- kernel status -----------------------------------------------------------------------
 OK = 0
 FULL = 1  # no room for the next particle: grow the arrays and call again
@@ -86,7 +89,7 @@ class State(NamedTuple):
         counts = np.zeros(COUNT_SIZE, dtype=np.int64)
         counts[C_N] = n
         counts[C_TOP_LANDED] = -1
-        return cls(pos, vel, fl, np.zeros((capacity, 5)), np.zeros(ACC_SIZE), counts,
+        return cls(pos, vel, fl, np.zeros((WORK_ROWS, capacity)), np.zeros(ACC_SIZE), counts,
                    np.zeros((max_events, 2)))
 
     def grown(self, capacity: int) -> "State":

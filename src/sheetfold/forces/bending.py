@@ -43,17 +43,19 @@ def _atan_unit(z):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def angle(sin_theta, cos_theta):
-    """The angle theta in (-pi, pi] from its sine and cosine (a unit vector).
+    """The angle theta in [-pi, pi] from its sine and cosine (a unit vector).
 
-    Half-angle form theta = 2 atan(sin / (1 + cos)): branch free and one division for
-    |theta| <= 90 deg (every bend the 30-degree rule allows), libm's atan2 beyond.  About
-    4x cheaper than atan2 in the bending loop, where the sign of theta is random and an
-    octant-reduced atan2 mispredicts; agrees with math.atan2 to 4e-8 rad (tested).
+    Half-angle form theta = 2 atan(z), z = sin / (1 + cos) = tan(theta / 2), with
+    atan(z) = sign(z) pi/2 - atan(1/z) for |z| > 1 (bends beyond 90 deg).  Written with
+    selects only, so the compiler can vectorise the bending loop; agrees with math.atan2
+    to 4e-8 rad (tested), several times cheaper.
     """
-    den = 1.0 + cos_theta
-    if den >= abs(sin_theta):  # |tan(theta/2)| <= 1
-        return 2.0 * _atan_unit(sin_theta / den)
-    return math.atan2(sin_theta, cos_theta)
+    z = sin_theta / (1.0 + cos_theta)
+    big = abs(z) > 1.0
+    a = _atan_unit(1.0 / z if big else z)
+    if big:
+        a = math.copysign(0.5 * math.pi, z) - a
+    return 2.0 * a
 
 
 @njit(cache=True, error_model="numpy")

@@ -145,14 +145,18 @@ def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt, gap, t):
     return d_num, d_fric, d_cont, w_bound
 
 
+# rows of the scratch array ``state.work``
+W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_LOW, W_SHEAR_HIGH, W_RES_X, W_RES_Y = range(8)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _resultants(pos, vel, n, p, res):
+def _resultants(pos, vel, n, p, w):
     """Each segment's resultant internal force (tension along it, shear across it).
 
-    ``res[j]`` is the force segment j exerts on particle j; it exerts ``-res[j]`` on
-    particle j+1, so particle i's internal force is ``res[i] - res[i-1]``.  Computing the
-    resultants first and gathering after leaves no store-to-load chain between loop
-    iterations (scattering element forces directly costs twice as much).
+    ``w[W_RES_*, j]`` is the force segment j exerts on particle j; it exerts minus that on
+    particle j+1, so particle i's internal force is ``res[i] - res[i-1]``.  Three loops
+    with independent iterations (segments, bending elements, resultants) over contiguous
+    rows: no store-to-load chain between iterations, and the compiler vectorises them.
     Returns (axial damping power, bending damping power, largest |theta|).
     """
     a0 = p[P_A0]
@@ -162,23 +166,31 @@ def _resultants(pos, vel, n, p, res):
     d_axial = 0.0
     d_bend = 0.0
     max_angle = 0.0
-    e0x, e0y, inv0, t0, pw = axial.segment(pos, vel, 0, a0, k_a, c_a)
-    d_axial += pw
-    s2_prev = 0.0  # shear of the element at particle j-1 on segment j-1 (none at the end)
-    for j in range(1, n - 1):
-        e1x, e1y, inv1, t1, pw = axial.segment(pos, vel, j, a0, k_a, c_a)
+    for j in range(n - 1):
+        ex, ey, inv, tension, pw = axial.segment(pos, vel, j, a0, k_a, c_a)
+        w[W_EX, j] = ex
+        w[W_EY, j] = ey
+        w[W_INV_L, j] = inv
+        w[W_TENSION, j] = tension
         d_axial += pw
-        s1, s2, pw, ang = bending.element(vel, j, e0x, e0y, inv0, e1x, e1y, inv1, inv_a0,
-                                          k_b, c_b, paper_form)
+    # element j's shear on segment j-1 (its lower arm) and on segment j (its upper arm)
+    w[W_SHEAR_LOW, 0] = 0.0
+    w[W_SHEAR_HIGH, 0] = 0.0
+    w[W_SHEAR_LOW, n - 1] = 0.0
+    w[W_SHEAR_HIGH, n - 1] = 0.0
+    for j in range(1, n - 1):
+        s1, s2, pw, angle = bending.element(vel, j, w[W_EX, j - 1], w[W_EY, j - 1],
+                                            w[W_INV_L, j - 1], w[W_EX, j], w[W_EY, j],
+                                            w[W_INV_L, j], inv_a0, k_b, c_b, paper_form)
+        w[W_SHEAR_LOW, j] = s1
+        w[W_SHEAR_HIGH, j] = s2
         d_bend += pw
-        if ang > max_angle:
-            max_angle = ang
-        shear = s1 - s2_prev  # segment j-1: element j pushes its lower end, j-1 its upper
-        res[j - 1, 0] = t0 * e0x + shear * e0y
-        res[j - 1, 1] = t0 * e0y - shear * e0x
-        e0x, e0y, inv0, t0, s2_prev = e1x, e1y, inv1, t1, s2
-    res[n - 2, 0] = t0 * e0x - s2_prev * e0y
-    res[n - 2, 1] = t0 * e0y + s2_prev * e0x
+        max_angle = max(max_angle, angle)
+    for j in range(n - 1):
+        # segment j: element j+1 pushes its lower end (s1), element j its upper end (s2)
+        shear = w[W_SHEAR_LOW, j + 1] - w[W_SHEAR_HIGH, j]
+        w[W_RES_X, j] = w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j]
+        w[W_RES_Y, j] = w[W_TENSION, j] * w[W_EY, j] - shear * w[W_EX, j]
     return d_axial, d_bend, max_angle
 
 
@@ -186,16 +198,16 @@ def _resultants(pos, vel, n, p, res):
 def internal_forces(pos, vel, p):
     """Axial + bending forces on each particle (the kernel's own evaluation; for tests)."""
     n = pos.shape[0]
-    res = np.zeros((n, 2))
+    w = np.zeros((8, n))
     out = np.zeros((n, 2))
-    powers = _resultants(pos, vel, n, p, res)
+    powers = _resultants(pos, vel, n, p, w)
     for i in range(n):
         if i < n - 1:
-            out[i, 0] += res[i, 0]
-            out[i, 1] += res[i, 1]
+            out[i, 0] += w[W_RES_X, i]
+            out[i, 1] += w[W_RES_Y, i]
         if i > 0:
-            out[i, 0] -= res[i - 1, 0]
-            out[i, 1] -= res[i - 1, 1]
+            out[i, 0] -= w[W_RES_X, i - 1]
+            out[i, 1] -= w[W_RES_Y, i - 1]
     return out, powers[0], powers[1]
 
 
@@ -220,7 +232,7 @@ def advance(s, p, nsteps):
     ground = p[P_GROUND] > 0.0
     feeding = p[P_FEED] > 0.0
     gap = int(p[P_TOUCH_GAP])
-    res = s.work
+    w = s.work
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
@@ -235,7 +247,7 @@ def advance(s, p, nsteps):
                                                   - s.vel[i, 1] ** 2)
                 s.vel[i, 0] = 0.0
                 s.vel[i, 1] = -v_feed
-        d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, res)
+        d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w)
         d_num = 0.0
         d_fric = 0.0
         d_cont = 0.0
@@ -244,8 +256,8 @@ def advance(s, p, nsteps):
         prev_y = 0.0
         for i in range(n):
             if i < n - 1:
-                rx = res[i, 0]
-                ry = res[i, 1]
+                rx = w[W_RES_X, i]
+                ry = w[W_RES_Y, i]
             else:
                 rx = 0.0
                 ry = 0.0
