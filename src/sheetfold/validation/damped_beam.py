@@ -211,7 +211,7 @@ def run_beam(beam: Beam, viscosity: float, particles: int = 51, *,
                              "mode 1 is over-damped: no peaks to measure")
     period = 1.0 / guess.frequency_damped
     periods = periods or default_periods(guess.damping_ratio)
-    num = Numerics(spacing=chain.spacing, contact_stiffness_factor=1e-12)
+    num = Numerics(spacing=chain.spacing)  # no ground: integrate() leaves contact out of dt
     start = _time.perf_counter()
     res = integrate(chain, sheet, num, duration=periods * period,
                     frames=int(math.ceil(periods * frames_per_period)))

@@ -438,8 +438,8 @@ def simulate_branch(sheet, length: float, particles: int, end_shortening: Sequen
     a0 = chain.spacing
     omega1 = CLAMPED_MODE1**2 * math.sqrt(sheet.bending_stiffness / sheet.mass_per_length) / length**2
     period = 2 * math.pi / omega1
-    base = dict(spacing=a0, contact_stiffness_factor=1e-12)  # no ground: no contact limit
-    dt = 0.5 * derive(sheet, Feed(), Numerics(**base)).dt_stable
+    base = dict(spacing=a0)
+    dt = 0.5 * derive(sheet, Feed(), Numerics(**base), ground=False).dt_stable
     if relaxation.critical_multiple is None:
         num = Numerics(**base, numerical_damping=relaxation.numerical_damping)
     else:
