@@ -49,8 +49,12 @@ def test_ramp_start_is_the_hanging_equilibrium():
     f[:, 1] -= p[st.P_MASS] * p[st.P_G]
     free = slice(0, n - feeding.held_count(problem))
     weight = p[st.P_MASS] * p[st.P_G]
-    # the perturbation bends it by ~1e-3: the residual force is a tiny fraction of m g
-    assert np.abs(f[free]).max() < 1e-2 * weight
+    # What is left is the symmetry-breaking bend's own moment, EI kappa ~ EI theta_p pi/(2H),
+    # which a pinned end cannot carry: a force ~ that moment / a0 on the top free particle.
+    bend = (problem.sheet.bending_stiffness * abs(problem.numerics.options.perturbation)
+            * np.pi / (2 * problem.feed.height) / problem.numerics.spacing)
+    assert np.abs(f[free]).max() < 2 * bend + 1e-3 * weight
+    assert bend < 0.05 * weight
     assert s.pos[0, 1] == 0.0 and np.all(s.pos[1:n, 1] > 0)
 
 

@@ -472,7 +472,9 @@ def test_hook_in_a_tiny_real_run(tmp_path):
 
     problem = config.load(DYNAMIC, [
         "numerics.spacing_lc=0.125", "numerics.contact_stiffness_factor=10",
-        "run.frames=150", "run.fed_length_lc=16"])
+        "run.frames=150", "run.fed_length_lc=16",
+        # clamped: its first two folds are clean; pinned adds a 1 l_c start-up bounce fold
+        "numerics.feed_boundary=\"clamped\""])
     simulate(problem, tmp_path, analyse=fa.summarise_run)
     s = json.loads((tmp_path / io.SUMMARY).read_text())
     assert {"touchdowns", "touchdown_times", "touchdown_particles", "list"} <= set(s["folds"])

@@ -135,6 +135,12 @@ case_timeout = 2.0
     assert "3 failed" in text and victim.id in text and "SIGKILL" in text
 
 
+def _sigint_default() -> None:
+    # As from a terminal: a test runner started in the background (CI) may have SIGINT
+    # ignored, and the sweep would inherit that and never see the Ctrl-C.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_sweep_resumes(tmp_path):
     f = sweep_file(tmp_path, """
 [sweep]
@@ -147,7 +153,7 @@ workers = 1
     first, slow, last = (task_for(s, froude=v) for v in (2.0, 0.2, 1.5))
     proc = subprocess.Popen([sys.executable, "-m", "sheetfold.cli", "sweep", str(f), "--out",
                              str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_sigint_default)
     try:
         wait_for(lambda: (out / "cases" / slow.id / io.CHECKPOINT).exists(), 60,
                  "a checkpoint of the slow case")

@@ -9,8 +9,8 @@ per variant (definitions in docs/model.md):
 * ``max_bending_angle_deg``: the 30-degree rule;
 * ``landed_drift_lc``: the largest x-displacement, between mid-run and the end, of particles
   lying on the ground at both times (creep/slip of sheet that should be at rest);
-* ``airborne_landed_fraction``: of the particles that have touched the ground and sit
-  behind the active fold, the fraction above the ground at the end (bouncing contact);
+* ``airborne_landed_fraction``: of the sheet lying on the ground behind the active fold at
+  mid-run, the fraction off the ground at the end (bouncing or lifted);
 * ``feed_kick_v0``: the largest lateral speed of the 10 free particles below the feed, / V0;
 * ``budget_residual``: energy budget residual / energy input;
 * touchdowns, the fold metrics when the fold analysis is available, wall time.
@@ -33,12 +33,17 @@ ROOT_EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "dynamic.toml"
 
 
 def variants() -> dict[str, list[str]]:
+    """The default; each option at its other value; every option paper-literal."""
     out: dict[str, list[str]] = {"default": []}
-    for name, (_, paper, default) in OPTION_CHOICES.items():
+    literal: list[str] = ["numerics.contact_damping_ratio=0"]
+    for name, (choices, paper, default) in OPTION_CHOICES.items():
+        for other in choices:
+            if other != default:
+                out[f"{name}={other}"] = [f'numerics.{name}="{other}"']
         if paper != default:
-            out[f"{name}={paper}"] = [f'numerics.{name}="{paper}"']
+            literal.append(f'numerics.{name}="{paper}"')
     out["contact_damping_ratio=0"] = ["numerics.contact_damping_ratio=0"]
-    out["all paper-literal"] = [o for v in list(out.values())[1:] for o in v]
+    out["all paper-literal"] = literal
     return out
 
 
@@ -59,8 +64,9 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     behind = np.arange(k) < mid_top - back
     on_both = behind & (mid[:, 1] < tol) & (final[:k, 1] < tol)
     drift = float(np.abs(final[:k, 0] - mid[:, 0])[on_both].max() / l_c) if on_both.any() else float("nan")
-    old = landed[landed < mid_top - back]
-    airborne = float((final[old, 1] > tol).mean()) if len(old) else float("nan")
+    # of the sheet lying on the ground behind the fold at mid-run, how much is off it at the end
+    lying = np.flatnonzero(behind & (mid[:, 1] < tol))
+    airborne = float((final[lying, 1] > tol).mean()) if len(lying) else float("nan")
     e = result.summary["energy"]
     row = {
         "max_bending_angle_deg": result.summary["stats"]["max_bending_angle_deg"],
@@ -73,7 +79,8 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     }
     steady = result.summary.get("steady")
     if steady:
-        for key in ("fold_length_lc", "fold_width_lc", "fold_height_lc", "morphology", "n_folds"):
+        for key in ("fold_length_lc", "fold_width_lc", "fold_height_lc", "morphology", "n_folds",
+                    "reached"):
             row[key] = steady.get(key)
     return row
 
@@ -110,7 +117,8 @@ COLUMNS = [("max_bending_angle_deg", "max angle [deg]", "{:.1f}"),
            ("fold_length_lc", "l_f [l_c]", "{:.2f}"),
            ("fold_width_lc", "w_f [l_c]", "{:.2f}"),
            ("fold_height_lc", "h_f [l_c]", "{:.2f}"),
-           ("morphology", "morphology", "{}")]
+           ("morphology", "morphology", "{}"),
+           ("reached", "steady", "{}")]
 
 
 def table(rows: dict[str, dict[str, Any]]) -> str:
@@ -121,7 +129,8 @@ def table(rows: dict[str, dict[str, Any]]) -> str:
         cells = []
         for key, _, fmt in cols:
             v = r.get(key)
-            cells.append("-" if v is None else (fmt.format(v) if not isinstance(v, str) else v))
+            cells.append("-" if v is None else (fmt.format(v) if not isinstance(v, (str, bool))
+                                                else str(v).lower()))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
