@@ -1,0 +1,690 @@
+"""Stiff-aware integrators: the axial springs, their dashpots and the ground contact implicit.
+
+The paper's explicit scheme needs dt ~ 1e-7 s because of the contact spring
+(k_c = 1000 k_a) and the axial waves (sqrt(E/rho) ~ 866 m/s); the physics of folding
+(bending, gravity, inertia at the fold scale) lives on time scales a thousand times longer.
+These methods treat the stiff terms implicitly and the soft ones explicitly, so dt is set
+by the bending modes and by accuracy, not by the stiff terms.
+
+One step (``x``, ``v`` at t; held components keep their velocity; feeding as the reference):
+
+1. **Bending kick** (explicit): ``v1 = v + kappa dt B(x, v) / m`` with B the bending force
+   (elastic + viscous, `bending.element`).
+2. **Implicit stage** for the stiff forces S (axial springs and dashpots, contact spring and
+   dashpot), gravity and the numerical damping ``lambda``::
+
+       m (v* - v1) = dt [ S(x + alpha dx, v1 + theta dv) + m g ] - lambda m v1
+       dx = dt (v1 + theta dv)            (the position increment, dv = v* - v1)
+
+   solved by one Newton step about the predictor ``x + alpha dt v1`` (exact Hessian of the
+   springs, 2x2 blocks: ``k_a [(1 - a0/l) I + (a0/l) e e^T]`` with the negative transverse
+   part of compressed segments dropped, ``c_a e e^T`` for the dashpots): a block-tridiagonal
+   system, symmetric in ``w = theta dv``, solved by block Thomas elimination in O(N).
+   Linearising about the predictor (not about x) keeps the geometric nonlinearity of the
+   drift (the stretch a rotating segment would get) inside the step, so strains stay at
+   their physical 1e-5 without further iterations.
+   Contact: the particles predicted below the ground (``y + dt v1_y < 0``) get the contact
+   spring and dashpot at the end of the step; an active-set loop drops those the ground
+   would pull and adds those that end up below it (re-solving from the first change).
+3. **Friction** after the normal solve, in closed form per particle
+   (`contact.friction_force` on the trial tangential velocity v*).
+4. **Positions** ``x += dt (v1 + theta (v+ - v1))``.
+5. **Second bending kick** (midpoint scheme only) ``v+ += dt/2 B(x+, v+) / m``.
+
+Schemes:
+
+* ``implicit-euler`` (alpha = theta = kappa = 1): linearly implicit Euler for the stiff
+  terms, symplectic Euler for bending.  First order.  L-stable on the stiff terms: their
+  unresolved oscillations (axial waves, contact vibration) are damped, so it adds numerical
+  dissipation of O(dt) to the slow motion too.
+* ``implicit-midpoint`` (alpha = 1/2, theta = kappa = 1/2): implicit midpoint (trapezoidal)
+  for the stiff terms inside a Strang splitting with velocity-Verlet bending kicks.
+  Second order and symmetric for the conservative forces; without dampers it conserves
+  energy (no drift, error O(dt^2)).  Particles at the ground (predicted in contact at the
+  start of the step) use theta = kappa = 1 (backward Euler, one full bending kick before
+  the solve) so that the unresolved contact spring is damped and static friction sees
+  every force of the step.
+
+Energy ledger (the reference's slots; ``v_bar`` = the stage's mean velocity, so kinetic
+energy changes exactly by the work done): each damper's and the friction's work, held
+components' constraint work, inserted energy (`_insert_if_due`), lambda's ``lambda m v1 .
+v_bar``, and, in ``dissipated_numerical_damping``, the energy the implicit stage does not
+conserve: minus (work of its conservative forces + change of their potential energy)
+(springs, contact spring, gravity), measured exactly per element each step.  For
+implicit-euler this is its algorithmic dissipation; for implicit-midpoint it is ~0.  The
+budget residual is then the O(dt) (Euler) or O(dt^2) (midpoint) error of the explicit
+bending kicks.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from numba import njit
+
+from ..forces import axial, bending, contact
+from ..params import Derived, stability_limit
+from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
+                     A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_N, C_STEPS, C_TOP_LANDED,
+                     C_TOUCHDOWNS, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_CA, P_CN, P_DT,
+                     P_BENDING_PAPER, P_CB, P_FEED, P_FEED_HELD, P_FRICTION_MODEL, P_G, P_GROUND,
+                     P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_RAMP_TIME, P_TOUCH_GAP,
+                     P_V0)
+from .semi_implicit import _insert_if_due, feed_speed
+
+
+EULER = 0
+MIDPOINT = 1
+
+#: Active-set passes for the contact per step (each re-solves from the first change).
+MAX_CONTACT_PASSES = 8
+
+# scratch columns (one row per particle; segment j's data on row j)
+_WX, _WY = 0, 1  # w = theta dv
+_TH = 2  # theta of the particle (1/2 or 1); also the first kick's factor
+_CS = 3  # contact state: 0 free, 1 active, 2 released this step
+_DA, _DB, _DC = 4, 5, 6  # inverse of the eliminated diagonal block (symmetric)
+_RX, _RY = 7, 8  # eliminated right-hand side
+_UXX, _UXY, _UYX, _UYY = 9, 10, 11, 12  # off-diagonal block S_{j, j+1}
+_EX, _EY, _LEN, _TS, _TD = 13, 14, 15, 16, 17  # segment j at the predictor
+_SXX, _SXY, _SYY = 18, 19, 20  # diagonal block without contact
+_BX, _BY = 21, 22  # right-hand side without contact
+_PX, _PY = 23, 24  # predictor positions x + alpha dt v1
+_YE = 25  # contact predictor y + dt v1_y
+N_SCRATCH = 26
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _log_landing(s, i, t, gap):
+    """Mark particle i landed and log a touchdown, by the reference kernel's rule."""
+    s.flags[i] = s.flags[i] | LANDED
+    top_landed = s.counts[C_TOP_LANDED]
+    if i > top_landed + gap:
+        k = s.counts[C_TOUCHDOWNS]
+        if k < s.events.shape[0]:
+            s.events[k, 0] = t
+            s.events[k, 1] = i
+        s.counts[C_TOUCHDOWNS] = k + 1
+    if i > top_landed:
+        s.counts[C_TOP_LANDED] = i
+
+
+# rows of the bending scratch (quantity-major: each loop streams contiguous rows)
+_B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH = range(5)
+N_BENDING_ROWS = 5
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bending(pos, vel, n, p, bw):
+    """Bending elements from the current state (`axial.segment` geometry, `bending.element`).
+
+    Leaves element j's shear on its lower and upper arm in rows _B_LOW, _B_HIGH (zero at
+    the ends); particle i's bending force is then res_i - res_{i-1} with
+    res_j = (low_{j+1} - high_j) (e_y, -e_x) (see :func:`_kick`).
+    Returns (bending damping power, largest |theta|).
+    """
+    a0 = p[P_A0]
+    inv_a0 = 1.0 / a0
+    k_b, c_b = p[P_KB], p[P_CB]
+    paper_form = p[P_BENDING_PAPER] > 0.0
+    for j in range(n - 1):
+        ex, ey, inv, _, _ = axial.segment(pos, vel, j, a0, 0.0, 0.0)
+        bw[_B_EX, j] = ex
+        bw[_B_EY, j] = ey
+        bw[_B_INV, j] = inv
+    bw[_B_LOW, 0] = 0.0
+    bw[_B_HIGH, 0] = 0.0
+    bw[_B_LOW, n - 1] = 0.0
+    bw[_B_HIGH, n - 1] = 0.0
+    d_bend = 0.0
+    max_angle = 0.0
+    for j in range(1, n - 1):
+        s1, s2, pw, ang = bending.element(vel, j, bw[_B_EX, j - 1], bw[_B_EY, j - 1],
+                                          bw[_B_INV, j - 1], bw[_B_EX, j], bw[_B_EY, j],
+                                          bw[_B_INV, j], inv_a0, k_b, c_b, paper_form)
+        bw[_B_LOW, j] = s1
+        bw[_B_HIGH, j] = s2
+        d_bend += pw
+        max_angle = max(max_angle, ang)
+    return d_bend, max_angle
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _kick(s, bw, scr, n, dt, m, second):
+    """Bending kick v += f dt B / m; f = theta (first kick) or 1 - theta (second).
+
+    Held components keep their velocity; returns the constraint forces' work on them.
+    """
+    w_bound = 0.0
+    prev_x = 0.0
+    prev_y = 0.0
+    for i in range(n):
+        if i < n - 1:
+            shear = bw[_B_LOW, i + 1] - bw[_B_HIGH, i]
+            rx = shear * bw[_B_EY, i]
+            ry = -shear * bw[_B_EX, i]
+        else:
+            rx = 0.0
+            ry = 0.0
+        bx = rx - prev_x
+        by = ry - prev_y
+        prev_x = rx
+        prev_y = ry
+        f = scr[i, _TH]
+        if second:
+            f = 1.0 - f
+        if f == 0.0:
+            continue
+        h = f * dt
+        fl = s.flags[i]
+        if fl & HELD_X:
+            w_bound -= bx * s.vel[i, 0] * h
+        else:
+            s.vel[i, 0] += bx / m * h
+        if fl & HELD_Y:
+            w_bound -= by * s.vel[i, 1] * h
+        else:
+            s.vel[i, 1] += by / m * h
+    return w_bound
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _build(s, scr, n, p, dt, alpha, lam):
+    """The implicit stage's block-tridiagonal system (without the contact terms).
+
+    Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
+    - lambda m v1_i, with G_j = dt (dt alpha K_j + C_j) at the predictor; held components
+    become identity rows and columns.
+    """
+    a0 = p[P_A0]
+    k_a = p[P_KA]
+    c_a = p[P_CA]
+    m = p[P_MASS]
+    gx = dt * m * p[P_GX]
+    gy = -dt * m * p[P_G]
+    pos = s.pos
+    vel = s.vel
+    for i in range(n):
+        scr[i, _PX] = pos[i, 0] + alpha * dt * vel[i, 0]
+        scr[i, _PY] = pos[i, 1] + alpha * dt * vel[i, 1]
+        scr[i, _YE] = pos[i, 1] + dt * vel[i, 1]
+        d = m / scr[i, _TH]
+        scr[i, _SXX] = d
+        scr[i, _SXY] = 0.0
+        scr[i, _SYY] = d
+        scr[i, _BX] = gx - lam * m * vel[i, 0]
+        scr[i, _BY] = gy - lam * m * vel[i, 1]
+    pe = scr[:, _PX:_PY + 1]
+    for j in range(n - 1):
+        ex, ey, inv, tension, _ = axial.segment(pe, vel, j, a0, k_a, c_a)
+        length = 1.0 / inv
+        ts = k_a * (length - a0)
+        td = tension - ts
+        if alpha != 1.0:
+            # energy-momentum form (Simo & Tarnow 1992): the tension of the mean length
+            # l_bar = (l_0 + l_1)/2 along the mid-step chord d_m, force k_a (1 - a0/l_bar) d_m.
+            # Its work over the step is exactly minus the change of k_a (l - a0)^2/2; the
+            # chord itself is shorter than l_bar by ~l (omega dt)^2/8 on a rotating segment,
+            # a spurious compression the plain midpoint rule would feel.
+            d0x = pos[j + 1, 0] - pos[j, 0]
+            d0y = pos[j + 1, 1] - pos[j, 1]
+            d1x = 2.0 * (pe[j + 1, 0] - pe[j, 0]) - d0x
+            d1y = 2.0 * (pe[j + 1, 1] - pe[j, 1]) - d0y
+            l_bar = 0.5 * (math.sqrt(d0x * d0x + d0y * d0y) + math.sqrt(d1x * d1x + d1y * d1y))
+            ts = k_a * (l_bar - a0) * length / l_bar
+            length = l_bar
+        scr[j, _EX] = ex
+        scr[j, _EY] = ey
+        scr[j, _LEN] = length
+        scr[j, _TS] = ts
+        scr[j, _TD] = td
+        kperp = k_a * (1.0 - a0 * inv)
+        if kperp < 0.0:
+            kperp = 0.0  # compressed: drop the negative geometric stiffness (quasi-Newton)
+        g_i = dt * dt * alpha * kperp
+        g_e = dt * (dt * alpha * (k_a - kperp) + c_a)
+        gxx = g_i + g_e * ex * ex
+        gxy = g_e * ex * ey
+        gyy = g_i + g_e * ey * ey
+        scr[j, _SXX] += gxx
+        scr[j, _SXY] += gxy
+        scr[j, _SYY] += gyy
+        scr[j + 1, _SXX] += gxx
+        scr[j + 1, _SXY] += gxy
+        scr[j + 1, _SYY] += gyy
+        scr[j, _UXX] = -gxx
+        scr[j, _UXY] = -gxy
+        scr[j, _UYX] = -gxy
+        scr[j, _UYY] = -gyy
+        fx = dt * (ts + td) * ex
+        fy = dt * (ts + td) * ey
+        scr[j, _BX] += fx
+        scr[j, _BY] += fy
+        scr[j + 1, _BX] -= fx
+        scr[j + 1, _BY] -= fy
+    # held components: w = 0 (identity row and column)
+    for i in range(n):
+        fl = s.flags[i]
+        if fl & HELD_X:
+            scr[i, _SXX] = 1.0
+            scr[i, _SXY] = 0.0
+            scr[i, _BX] = 0.0
+            if i > 0:  # column x of S_{i-1, i}
+                scr[i - 1, _UXX] = 0.0
+                scr[i - 1, _UYX] = 0.0
+            if i < n - 1:  # row x of S_{i, i+1}
+                scr[i, _UXX] = 0.0
+                scr[i, _UXY] = 0.0
+        if fl & HELD_Y:
+            scr[i, _SYY] = 1.0
+            scr[i, _SXY] = 0.0
+            scr[i, _BY] = 0.0
+            if i > 0:
+                scr[i - 1, _UXY] = 0.0
+                scr[i - 1, _UYY] = 0.0
+            if i < n - 1:
+                scr[i, _UYX] = 0.0
+                scr[i, _UYY] = 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _solve(scr, i0, n, dt, k_c, c_n, vel):
+    """Block Thomas: eliminate rows i0..n-1 (rows before i0 are kept), back-substitute all.
+
+    Active contacts (scratch _CS == 1) add dt (dt k_c + c_n) and their force at the
+    predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
+    """
+    contact_diag = dt * (dt * k_c + c_n)
+    for i in range(i0, n):
+        dxx = scr[i, _SXX]
+        dxy = scr[i, _SXY]
+        dyy = scr[i, _SYY]
+        rx = scr[i, _BX]
+        ry = scr[i, _BY]
+        if scr[i, _CS] == 1.0:
+            dyy += contact_diag
+            ry += dt * (-k_c * scr[i, _YE] - c_n * vel[i, 1])
+        if i > 0:
+            j = i - 1
+            a = scr[j, _DA]
+            b = scr[j, _DB]
+            c = scr[j, _DC]
+            uxx = scr[j, _UXX]
+            uxy = scr[j, _UXY]
+            uyx = scr[j, _UYX]
+            uyy = scr[j, _UYY]
+            # Z = Dinv_j U_j;  D_i -= U_j^T Z;  r_i -= Z^T r_j
+            zxx = a * uxx + b * uyx
+            zxy = a * uxy + b * uyy
+            zyx = b * uxx + c * uyx
+            zyy = b * uxy + c * uyy
+            dxx -= uxx * zxx + uyx * zyx
+            dxy -= uxx * zxy + uyx * zyy
+            dyy -= uxy * zxy + uyy * zyy
+            px = scr[j, _RX]
+            py = scr[j, _RY]
+            rx -= zxx * px + zyx * py
+            ry -= zxy * px + zyy * py
+        inv = 1.0 / (dxx * dyy - dxy * dxy)
+        scr[i, _DA] = dyy * inv
+        scr[i, _DB] = -dxy * inv
+        scr[i, _DC] = dxx * inv
+        scr[i, _RX] = rx
+        scr[i, _RY] = ry
+    wx = 0.0
+    wy = 0.0
+    for i in range(n - 1, -1, -1):
+        rx = scr[i, _RX]
+        ry = scr[i, _RY]
+        if i < n - 1:
+            rx -= scr[i, _UXX] * wx + scr[i, _UXY] * wy
+            ry -= scr[i, _UYX] * wx + scr[i, _UYY] * wy
+        wx = scr[i, _DA] * rx + scr[i, _DB] * ry
+        wy = scr[i, _DB] * rx + scr[i, _DC] * ry
+        scr[i, _WX] = wx
+        scr[i, _WY] = wy
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_force(y_end, vy_end, k_c, c_n):
+    """Normal force of an active contact at the end of the step: k_c (-y) - c_n v_y.
+
+    For y_end < 0 this is `contact.normal_force` before its clamp (tested).  Unlike the
+    reference, an active contact keeps its dashpot when y_end >= 0: a particle landing
+    within the step ends with y_end ~ c_n |v_y| / k_c ~ 1e-10 m *above* the ground (the
+    dashpot stopped it), and with the reference's switch (no force for y >= 0) the
+    end-of-step equations would have no solution.  The active set keeps f_n >= 0.
+    """
+    return -k_c * y_end - c_n * vy_end
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_changes(s, scr, n, dt, k_c, c_n):
+    """Update the active set from the last solve; returns the first changed row (n: none)."""
+    first = n
+    for i in range(n):
+        cs = scr[i, _CS]
+        if cs == 2.0 or (s.flags[i] & HELD_Y):
+            continue
+        vy = s.vel[i, 1] + scr[i, _WY]
+        y_end = scr[i, _YE] + dt * scr[i, _WY]
+        if cs == 1.0:
+            if _contact_force(y_end, vy, k_c, c_n) <= 0.0:  # the ground would pull: release
+                scr[i, _CS] = 2.0
+                if i < first:
+                    first = i
+        elif y_end < 0.0:
+            scr[i, _CS] = 1.0
+            if i < first:
+                first = i
+    return first
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
+def advance(s, p, nsteps, scheme, restitution, scr, bw):
+    """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
+
+    ``restitution``: the rebound of an impact (:func:`restitution`).
+    ``scr`` (capacity, N_SCRATCH) and ``bw`` (N_BENDING_ROWS, capacity) are scratch.  Returns FULL, before a step, when a fed particle might
+    not fit, exactly like the reference kernel.
+    """
+    dt = p[P_DT]
+    lam = p[P_LAMBDA]
+    m = p[P_MASS]
+    a0 = p[P_A0]
+    k_a = p[P_KA]
+    c_a = p[P_CA]
+    k_c = p[P_KC]
+    c_n = p[P_CN]
+    mu_f = p[P_MU_F]
+    g = p[P_G]
+    g_x = p[P_GX]
+    model = int(p[P_FRICTION_MODEL])
+    ground = p[P_GROUND] > 0.0
+    feeding = p[P_FEED] > 0.0
+    gap = int(p[P_TOUCH_GAP])
+    midpoint = scheme == MIDPOINT
+    alpha = 0.5 if midpoint else 1.0  # where the springs are evaluated: mid-step / end
+    for _ in range(nsteps):
+        n = s.counts[C_N]
+        t = s.acc[A_TIME]
+        if feeding and n + 1 >= s.pos.shape[0]:
+            return FULL
+        v_feed = 0.0
+        if feeding:
+            v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
+            for i in range(n - int(p[P_FEED_HELD]), n):
+                s.acc[A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2
+                                                  - s.vel[i, 1] ** 2)
+                s.vel[i, 0] = 0.0
+                s.vel[i, 1] = -v_feed
+        # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
+        for i in range(n):
+            th = 1.0
+            if midpoint:
+                th = 0.5
+                if ground and not (s.flags[i] & HELD_Y):
+                    y = s.pos[i, 1]
+                    if y < 0.0 or y + dt * s.vel[i, 1] < 0.0:
+                        th = 1.0
+            scr[i, _TH] = th
+        # 1. bending kick at (x, v)
+        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw)
+        w_bound = _kick(s, bw, scr, n, dt, m, False)
+        # 2. implicit stage: one Newton step about the predictor; contact active set
+        _build(s, scr, n, p, dt, alpha, lam)
+        for i in range(n):
+            active = 0.0
+            if ground and not (s.flags[i] & HELD_Y) and scr[i, _YE] < 0.0:
+                active = 1.0
+            scr[i, _CS] = active
+        i0 = 0
+        for it in range(MAX_CONTACT_PASSES):
+            _solve(scr, i0, n, dt, k_c, c_n, s.vel)
+            if not ground or it == MAX_CONTACT_PASSES - 1:
+                break
+            i0 = _contact_changes(s, scr, n, dt, k_c, c_n)
+            if i0 == n:
+                break
+        # 3.-4. friction, positions, ledger
+        d_axial = 0.0
+        d_num = 0.0
+        d_fric = 0.0
+        d_cont = 0.0
+        err = 0.0  # work of the stage's conservative forces + change of their energy
+        pgx = 0.0  # segment i-1: force on particle i-1 (spring part), dashpot tension
+        pgy = 0.0
+        ptd = 0.0
+        pex = 0.0
+        pey = 0.0
+        pvbx = 0.0  # mean velocity, old and new position of particle i-1
+        pvby = 0.0
+        pox = 0.0
+        poy = 0.0
+        for i in range(n):
+            vx1 = s.vel[i, 0]
+            vy1 = s.vel[i, 1]
+            wx = scr[i, _WX]
+            wy = scr[i, _WY]
+            th = scr[i, _TH]
+            gsx = 0.0
+            gsy = 0.0
+            tdt = 0.0
+            ex = 0.0
+            ey = 0.0
+            if i < n - 1:
+                ex = scr[i, _EX]
+                ey = scr[i, _EY]
+                dwx = scr[i + 1, _WX] - wx
+                dwy = scr[i + 1, _WY] - wy
+                inv = 1.0 / scr[i, _LEN]
+                kperp = k_a * (1.0 - a0 * inv)
+                if kperp < 0.0:
+                    kperp = 0.0
+                edw = ex * dwx + ey * dwy
+                h = dt * alpha
+                gsx = scr[i, _TS] * ex + h * (kperp * dwx + (k_a - kperp) * edw * ex)
+                gsy = scr[i, _TS] * ey + h * (kperp * dwy + (k_a - kperp) * edw * ey)
+                tdt = scr[i, _TD] + c_a * edw
+            fx = gsx + tdt * ex - pgx - ptd * pex + m * g_x
+            fy = gsy + tdt * ey - pgy - ptd * pey - m * g
+            fl = s.flags[i]
+            f_n = 0.0
+            if scr[i, _CS] == 1.0:
+                f_n = _contact_force(scr[i, _YE] + dt * wy, vy1 + wy, k_c, c_n)
+            if fl & HELD_Y:
+                vyn = vy1
+                dy = dt * vy1
+                w_bound -= (fy + f_n) * vy1 * dt
+            else:
+                vyn = vy1 + wy / th
+                dy = dt * (vy1 + wy)  # where the stage put it (theta dv = w)
+                if f_n > 0.0 and s.pos[i, 1] >= 0.0 and vy1 < 0.0:
+                    # an impact: the particle started the step above the ground and the
+                    # unresolved contact has brought it down to it; it leaves with the
+                    # rebound -e v1 of the reference's spring-dashpot law (restitution e,
+                    # an impulse of the contact at the end of the step)
+                    v_out = -restitution * vy1
+                    if vyn < v_out:
+                        f_n += m * (v_out - vyn) / dt
+                        vyn = v_out
+                d_num += lam * m * vy1 * 0.5 * (vy1 + vyn)
+            if fl & HELD_X:
+                vxn = vx1
+                w_bound -= fx * vx1 * dt
+            else:
+                vxn = vx1 + wx / th
+                if f_n > 0.0:
+                    ff = contact.friction_force(f_n, vxn, m, dt, mu_f, model)
+                    vxn += ff / m * dt
+                    d_fric -= ff * 0.5 * (vx1 + vxn) * dt
+                d_num += lam * m * vx1 * 0.5 * (vx1 + vxn)
+            vbx = 0.5 * (vx1 + vxn)
+            vby = 0.5 * (vy1 + vyn)
+            ox = s.pos[i, 0]
+            oy = s.pos[i, 1]
+            nx = ox + dt * (vx1 + th * (vxn - vx1))
+            ny = oy + dy
+            s.pos[i, 0] = nx
+            s.pos[i, 1] = ny
+            s.vel[i, 0] = vxn
+            s.vel[i, 1] = vyn
+            # gravity and the contact spring: work + energy change
+            err += m * (g_x * vbx - g * vby) * dt + m * (g * (ny - oy) - g_x * (nx - ox))
+            if ground:
+                # the contact (spring and dashpot, unresolved in time) as one element: what
+                # it dissipates is minus its work minus the change of its energy
+                d_cont -= f_n * vby * dt
+                if ny < 0.0:
+                    d_cont -= 0.5 * k_c * ny * ny
+                if oy < 0.0:
+                    d_cont += 0.5 * k_c * oy * oy
+            if i > 0:
+                # segment i-1: spring work + energy change, dashpot dissipation
+                err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
+                d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
+                lo = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
+                ln = math.sqrt((nx - s.pos[i - 1, 0]) ** 2 + (ny - s.pos[i - 1, 1]) ** 2) - a0
+                err += 0.5 * k_a * (ln * ln - lo * lo)
+            if ground and (ny < 0.0 or f_n > 0.0) and not (s.flags[i] & LANDED):
+                _log_landing(s, i, t + dt, gap)
+            pgx = gsx
+            pgy = gsy
+            ptd = tdt
+            pex = ex
+            pey = ey
+            pvbx = vbx
+            pvby = vby
+            pox = ox
+            poy = oy
+        # 5. second bending kick (midpoint: velocity Verlet)
+        if midpoint:
+            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw)
+            w_bound += _kick(s, bw, scr, n, dt, m, True)
+            d_bend = 0.5 * (d_bend + d_bend2)
+        s.acc[A_D_AXIAL] += d_axial
+        s.acc[A_D_BENDING] += d_bend * dt
+        if max_angle > s.acc[A_MAX_ANGLE]:
+            s.acc[A_MAX_ANGLE] = max_angle
+        s.acc[A_D_NUMERICAL] += d_num - err
+        s.acc[A_D_FRICTION] += d_fric
+        s.acc[A_D_CONTACT] += d_cont
+        s.acc[A_W_BOUNDARY] += w_bound
+        s.acc[A_TIME] = t + dt
+        s.counts[C_STEPS] += 1
+        if feeding:
+            s.acc[A_FED] += v_feed * dt
+            _insert_if_due(s, p)
+    return OK
+
+
+@functools.lru_cache(maxsize=64)
+def restitution(zeta: float) -> float:
+    """Coefficient of restitution of the reference contact: a linear spring-dashpot with
+    damping ratio zeta whose force is clamped at zero (the ground never pulls).
+
+    Impact at speed u from y = 0: y(t) solves y'' + 2 zeta w y' + w^2 y = 0; contact ends
+    when the force -k y - c y' first reaches zero (or y returns to 0); e = y'(end) / u.
+    zeta = 0: 1 (elastic); zeta = 1: exp(-2) = 0.135; independent of k_c and m.
+    """
+    if zeta <= 0.0:
+        return 1.0
+    w = 1.0  # e does not depend on the frequency: time in units of 1/w
+
+    def state(t):
+        if zeta < 1.0:
+            wd = w * math.sqrt(1.0 - zeta * zeta)
+            y = -math.exp(-zeta * w * t) * math.sin(wd * t) / wd
+            v = -math.exp(-zeta * w * t) * (math.cos(wd * t) - zeta * w / wd * math.sin(wd * t))
+        elif zeta == 1.0:
+            y = -t * math.exp(-w * t)
+            v = -(1.0 - w * t) * math.exp(-w * t)
+        else:
+            r = w * math.sqrt(zeta * zeta - 1.0)
+            a1, a2 = -zeta * w + r, -zeta * w - r
+            y = -(math.exp(a1 * t) - math.exp(a2 * t)) / (a1 - a2)
+            v = -(a1 * math.exp(a1 * t) - a2 * math.exp(a2 * t)) / (a1 - a2)
+        return y, v
+
+    def force(t):  # per unit mass, with w = 1
+        y, v = state(t)
+        return -y - 2.0 * zeta * v
+
+    # the force starts at 2 zeta u > 0; find its first zero (before y returns to 0)
+    t, step = 0.0, 1e-3
+    while force(t + step) > 0.0 and state(t + step)[0] < 0.0:
+        t += step
+    lo, hi = t, t + step
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if force(mid) > 0.0 and state(mid)[0] < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return max(0.0, state(hi)[1])
+
+
+class _ImplicitBase:
+    scheme = EULER
+    #: dt = auto: this fraction of the explicit bending kicks' stability limit ...
+    BENDING_FRACTION = 1.0 / 16.0
+    #: ... and at most a0 / (FEED_STEPS V0): FEED_STEPS steps per inserted particle.
+    FEED_STEPS = 40
+
+    @staticmethod
+    def bending_limit(d: Derived) -> float:
+        """Stability limit of the explicit bending kicks: K dt^2 + 2 C dt <= 4 m on the
+        transverse zig-zag (K = 16 k_b / a0^3, C = 16 c_b / a0^2)."""
+        a0 = d.spacing_lc * d.gravitobending_length
+        c_b = d.axial_damping / d.axial_stiffness * d.bending_stiffness / a0
+        return stability_limit(d.particle_mass, 16.0 * d.bending_stiffness / a0**3,
+                               16.0 * c_b / a0**2)
+
+    @staticmethod
+    def feed_limit(d: Derived) -> float:
+        """a0 / V0: the feed inserts at most one particle per step."""
+        a0 = d.spacing_lc * d.gravitobending_length
+        # g from l_c^3 = k_b / (m/a0 g);  V0 = Fr sqrt(g H)
+        g = d.bending_stiffness / (d.particle_mass / a0 * d.gravitobending_length**3)
+        v0 = d.froude * math.sqrt(g * d.height_lc * d.gravitobending_length)
+        return a0 / v0 if v0 > 0 else math.inf
+
+    @classmethod
+    def auto_dt(cls, derived: Derived) -> float:
+        return min(cls.BENDING_FRACTION * cls.bending_limit(derived),
+                   cls.feed_limit(derived) / cls.FEED_STEPS)
+
+    @classmethod
+    def max_dt(cls, derived: Derived) -> tuple[float, str]:
+        bend = cls.bending_limit(derived)
+        feed = cls.feed_limit(derived)
+        if bend <= feed:
+            return bend, (f"stability limit of {cls.name}'s explicit bending kicks "
+                          "(transverse zig-zag mode)")
+        return feed, "the feed inserts at most one particle per step: V0 dt <= a0"
+
+    @classmethod
+    def advance(cls, state, p, nsteps: int) -> int:
+        cap = len(state.pos)
+        e = restitution(p[P_CN] / (2.0 * math.sqrt(p[P_KC] * p[P_MASS])))
+        return advance(state, p, nsteps, cls.scheme, e, np.empty((cap, N_SCRATCH)),
+                       np.empty((N_BENDING_ROWS, cap)))
+
+
+class ImplicitEuler(_ImplicitBase):
+    """``method = "implicit-euler"``: linearly implicit Euler (stiff) + symplectic Euler (bending)."""
+
+    name = "implicit-euler"
+    order = 1
+    scheme = EULER
+
+
+class ImplicitMidpoint(_ImplicitBase):
+    """``method = "implicit-midpoint"``: implicit midpoint (stiff) in a Strang splitting with
+    velocity-Verlet bending; energy conserving without dampers."""
+
+    name = "implicit-midpoint"
+    order = 2
+    scheme = MIDPOINT

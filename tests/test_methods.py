@@ -1,0 +1,333 @@
+"""The stiff-aware methods (implicit-euler, implicit-midpoint, "fast") against the physics
+tests of the reference: free fall, energy and its order, stability set by bending alone,
+the energy budget with every dissipative term, Coulomb friction, feeding; the contact law;
+and agreement with the reference method (short run here, the 4-case contract under slow).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import sheetfold as sf
+from sheetfold import config, feeding
+from sheetfold import state as st
+from sheetfold.chain import Chain, pack_params
+from sheetfold.forces import contact
+from sheetfold.integrators import METHODS
+from sheetfold.integrators.implicit import ImplicitMidpoint, _contact_force, restitution
+from sheetfold.params import derive
+
+from conftest import ROOT, fast_problem
+
+STIFF = ["implicit-euler", "implicit-midpoint"]
+SHEET = sf.Sheet()  # paper: E = 300 MPa, h = 100 um, rho = 400
+A0 = 0.004
+
+
+def test_fast_names_the_energy_conserving_stiff_method():
+    assert METHODS["fast"] is METHODS["implicit-midpoint"]
+    for name in STIFF:
+        m = METHODS[name]
+        assert m.name == name and m.order in (1, 2)
+        d = derive(SHEET, sf.Feed(), sf.Numerics(method=name, spacing=A0))
+        limit, why = m.max_dt(d)
+        # dt is set by bending (or feeding), not by the stiff terms: far above the reference
+        assert m.auto_dt(d) < limit and limit > 50 * d.dt_stable and "bending" in why
+
+
+# ------------------------------------------------------------------ free fall, energy
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_free_fall(method):
+    chain = Chain.straight(5, 1.0)
+    dt = 5e-5
+    res = sf.integrate(chain, SHEET, sf.Numerics(method=method), duration=0.05, frames=1,
+                       gravity=True, dt=dt)
+    k = res.state.counts[st.C_STEPS]
+    g = SHEET.gravity
+    if method == "implicit-euler":  # the discrete symplectic Euler solution, as the reference
+        expected = -g * dt**2 * k * (k + 1) / 2
+    else:  # trapezoidal positions: exact for constant acceleration
+        expected = -g * (k * dt) ** 2 / 2
+    np.testing.assert_allclose(res.positions[:, 1], expected, rtol=1e-9)
+    np.testing.assert_allclose(res.velocities[:, 1], -g * k * dt, rtol=1e-9)
+
+
+def swinging_arch(n=41):
+    """An arch of unstretched segments swinging and flexing at the fold scale: each segment
+    turns at its own rate (a smooth profile), so no segment is stretched to first order."""
+    s = np.arange(n - 1) + 0.5
+    phi = 0.6 * np.cos(np.pi * s / (n - 1))
+    steps = A0 * np.column_stack([np.cos(phi), np.sin(phi)])
+    pos = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    omega = 20.0 * np.cos(np.pi * s / (n - 1)) + 5.0  # rad/s
+    turn = omega[:, None] * np.column_stack([-steps[:, 1], steps[:, 0]])
+    vel = np.vstack([[0.1, -0.2], [0.1, -0.2] + np.cumsum(turn, axis=0)])
+    return Chain(pos, vel, spacing=A0)
+
+
+def stored_energy(method, dt, duration=0.05, sheet=SHEET):
+    res = sf.integrate(swinging_arch(), sheet, sf.Numerics(method=method), duration=duration,
+                       frames=200, dt=dt)
+    return np.array(res.frames.energy["stored_total"]), res.summary["energy"]
+
+
+def test_midpoint_conserves_energy_to_second_order():
+    # Undamped chain, dt 9-17 times the reference's stability limit: the energy error is
+    # tiny, bounded, and falls ~4x when dt halves (second order).  (The reference's, at
+    # half its limit: ~1e-3.)
+    d = derive(SHEET, sf.Feed(), sf.Numerics(spacing=A0), ground=False)
+    errs = []
+    for dt in (8e-5, 4e-5):
+        assert dt > 8 * d.dt_stable
+        total, e = stored_energy("implicit-midpoint", dt)
+        dev = np.abs(total - total[0]) / total[0]
+        errs.append(dev.max())
+        half = len(dev) // 2
+        assert dev[half:].max() < 2.0 * dev[:half].max()  # no drift
+        # and no artificial dissipation booked either
+        assert abs(e["dissipated_numerical_damping"]) < 1e-7 * total[0]
+    assert errs[0] < 1e-6
+    assert 3.0 < errs[0] / errs[1] < 6.0
+
+
+def test_euler_dissipates_to_first_order_and_books_it():
+    # Linearly implicit Euler damps what it does not resolve: O(dt) numerical dissipation,
+    # recorded in the ledger as numerical damping, so the budget still closes.
+    lost = []
+    for dt in (8e-5, 4e-5):
+        total, e = stored_energy("implicit-euler", dt)
+        lost.append(total[0] - total[-1])
+        assert lost[-1] > 0
+        assert e["dissipated_numerical_damping"] > 0.8 * lost[-1]
+        assert abs(e["residual"]) < 0.2 * lost[-1]
+    assert 1.7 < lost[0] / lost[1] < 2.3
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_stability_is_set_by_bending_not_by_the_stiff_terms(method):
+    # The explicit bending kicks' bound (transverse zig-zag) is the only limit: a kicked
+    # chain stays bounded just below it, ~70x above the reference's axial limit, and blows up
+    # above it.
+    chain = Chain.straight(41, 40 * A0)
+    num = sf.Numerics(method=method, spacing=A0)
+    d = derive(SHEET, sf.Feed(), num, ground=False)
+    limit = METHODS[method].bending_limit(d)
+    assert limit > 50 * d.dt_stable
+    growth = {}
+    for factor in (0.9, 1.3):
+        dt = factor * limit
+        p = pack_params(SHEET, num, A0, dt, 0.0, ground=False, gravity=False)
+        rng = np.random.default_rng(2)
+        pos = chain.positions + rng.normal(scale=1e-7, size=chain.positions.shape)
+        s = st.State.allocate(pos, np.zeros_like(pos), chain.flags())
+        METHODS[method].advance(s, p, 3000)
+        growth[factor] = np.abs(s.pos[: s.n] - chain.positions).max() / 1e-7
+    assert growth[0.9] < 10
+    assert growth[1.3] > 1e4 or not np.isfinite(growth[1.3])
+
+
+# ------------------------------------------------------------------ budget, contact, friction
+
+
+def dropped_strip(n=31):
+    """A bent strip of unstretched segments, tilted, moving down at 1 m/s and sideways."""
+    x = np.linspace(0.0, (n - 1) * A0, n)
+    pos = np.column_stack([x, 0.004 + 0.01 * x / x[-1] + 0.004 * np.sin(np.pi * x / x[-1])])
+    seg = np.diff(pos, axis=0)
+    seg *= A0 / np.linalg.norm(seg, axis=1)[:, None]
+    pos = np.vstack([pos[:1], pos[0] + np.cumsum(seg, axis=0)])
+    vel = np.zeros_like(pos)
+    vel[:, 0] = 0.3
+    vel[:, 1] = -1.0
+    return Chain(pos, vel, spacing=A0)
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_energy_budget_closes_with_contact_friction_and_dampers(method):
+    # The strip lands progressively on the frictional ground: every ledger term is active.
+    # What the ledger does not hold is the O(dt) error of the explicit bending kicks through
+    # the impacts (the reference, at its dt ~ 6e-8 s, leaves ~2% here too): a few percent of
+    # the energy moved at the auto dt, shrinking with dt.
+    sheet = sf.Sheet(viscosity=500.0)
+    rel = {}
+    for dt in (None, 5e-6):
+        res = sf.integrate(dropped_strip(), sheet, sf.Numerics(method=method), duration=0.03,
+                           frames=50, ground=True, gravity=True, dt=dt)
+        e = res.summary["energy"]
+        for term in ("dissipated_axial_damping", "dissipated_bending_damping",
+                     "dissipated_contact_damping", "dissipated_friction"):
+            assert e[term] > 0, term
+        moved = abs(e["stored_total"] - res.frames.energy["stored_total"][0])
+        rel[dt] = abs(e["residual"]) / moved
+        strain = np.linalg.norm(np.diff(res.positions, axis=0), axis=1) / A0 - 1
+        assert np.abs(strain).max() < 1e-4
+        assert res.positions[:, 1].min() > -1e-6  # resting at the penalty depth
+    assert rel[None] < 0.1
+    assert rel[5e-6] < 0.5 * rel[None]
+
+
+def test_contact_law_is_the_reference_law_below_the_ground():
+    k_c, c_n = 7.5e9, 2.2e3
+    for y, vy in [(-1e-9, -0.1), (-3e-10, 0.05), (-1e-12, -1e-3), (-1e-8, 0.01)]:
+        f_n, _ = contact.normal_force(y, vy, k_c, c_n)
+        if f_n > 0:
+            assert _contact_force(y, vy, k_c, c_n) == pytest.approx(f_n, rel=1e-12)
+        else:  # the reference clamps; the implicit active set releases such a contact
+            assert _contact_force(y, vy, k_c, c_n) <= 0
+
+
+def test_restitution_of_the_clamped_spring_dashpot():
+    assert restitution(0.0) == 1.0
+    assert restitution(1.0) == pytest.approx(math.exp(-2.0), rel=1e-9)
+    values = [restitution(z) for z in (0.05, 0.3, 0.7, 1.0, 2.0)]
+    assert all(a > b for a, b in zip(values, values[1:]))
+
+
+@pytest.mark.parametrize("zeta", [1.0, 0.3, 0.0])
+def test_impact_rebounds_like_the_resolved_reference(zeta):
+    # A flat strip dropped at 1 m/s: the reference resolves the contact (here at 1/50 of its
+    # stability limit; at its auto dt, half the limit, its rebound is off by a third for
+    # zeta = 1), the implicit methods do not (dt = 1e-5 s) but give the same rebound.
+    n = 4
+    pos = np.column_stack([np.arange(n) * A0, np.full(n, 2e-5)])
+    vel = np.zeros_like(pos)
+    vel[:, 1] = -1.0
+    options = sf.Options(contact_damping_ratio=zeta)
+    out = {}
+    for method in ["reference", *STIFF]:
+        num = sf.Numerics(method=method, spacing=A0, options=options)
+        dt = 0.02 * derive(SHEET, sf.Feed(), num).dt_stable if method == "reference" else 1e-5
+        res = sf.integrate(Chain(pos, vel, spacing=A0), SHEET, num, duration=1e-4, frames=1,
+                           ground=True, gravity=False, dt=dt)
+        out[method] = res.velocities[:, 1].mean()
+    e = restitution(zeta)
+    assert out["reference"] == pytest.approx(e, rel=0.02)
+    for method in STIFF:
+        assert out[method] == pytest.approx(out["reference"], rel=0.02, abs=2e-3)
+
+
+def resting_strip(method, model="stick"):
+    n = 4
+    chain = Chain.straight(n, (n - 1) * A0)
+    num = sf.Numerics(method=method, spacing=A0, friction=0.5,
+                      options=sf.Options(friction_model=model))
+    d = derive(SHEET, sf.Feed(), num)
+    pos = chain.positions.copy()
+    pos[:, 1] = -d.particle_mass * SHEET.gravity / d.contact_stiffness
+    return Chain(pos, spacing=A0), num
+
+
+def slide(method, tan_alpha_over_mu, model="stick", duration=0.05):
+    chain, num = resting_strip(method, model)
+    alpha = math.atan(tan_alpha_over_mu * num.friction)
+    res = sf.integrate(chain, SHEET, num, duration=duration, frames=50, ground=True,
+                       gravity=True, gravity_angle=alpha)
+    x = np.array([f[:, 0].mean() for f in res.frames.positions])
+    return np.array(res.frames.time), x - x[0], alpha
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_friction_no_creep_below_the_bound(method):
+    _, dx, _ = slide(method, 0.8)
+    assert np.abs(dx).max() < 1e-12
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_friction_coulomb_slide_above_the_bound(method):
+    t, dx, alpha = slide(method, 2.0)
+    a = SHEET.gravity * (math.sin(alpha) - 0.5 * math.cos(alpha))
+    assert 2 * np.polyfit(t, dx, 2)[0] == pytest.approx(a, rel=1e-2)
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_kinetic_friction_creeps_where_stick_does_not(method):
+    _, dx_kinetic, _ = slide(method, 0.8, "kinetic")
+    _, dx_stick, _ = slide(method, 0.8)
+    assert np.abs(dx_kinetic).max() > 1e3 * max(np.abs(dx_stick).max(), 1e-15)
+
+
+# ------------------------------------------------------------------ feeding
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_paper_feeding_count_and_fed_length(method):
+    problem = fast_problem(f'numerics.method="{method}"', 'numerics.start="paper"',
+                           'numerics.insertion="paper"', "run.fed_length_lc=2.03")
+    res = sf.simulate(problem)
+    v0, a0 = problem.feed.speed, problem.numerics.spacing
+    assert res.state.acc[st.A_FED] == pytest.approx(v0 * res.time, rel=1e-12)
+    n0 = int(round(problem.feed.height / a0)) + 1
+    assert res.state.n - n0 == math.floor(v0 * res.time / a0 + 1e-9)
+
+
+@pytest.mark.parametrize("method", STIFF)
+def test_fed_run_budget_and_ramp(method):
+    problem = fast_problem(f'numerics.method="{method}"', "run.fed_length_lc=2.0",
+                           "numerics.contact_stiffness_factor=1000")
+    res = sf.simulate(problem)
+    e = res.summary["energy"]
+    assert res.state.acc[st.A_FED] == pytest.approx(problem.run.fed_length,
+                                                    abs=2 * problem.feed.speed * problem.dt)
+    # the explicit bending kicks' error: O(dt) (Euler) or O(dt^2) (midpoint)
+    assert abs(e["residual"]) < (0.05 if method == "implicit-euler" else 0.01) * e["input_total"]
+    strain = np.linalg.norm(np.diff(res.positions, axis=0), axis=1) / problem.numerics.spacing
+    assert np.abs(strain - 1).max() < 1e-4  # physical strains (reference: ~1e-5)
+
+
+def test_held_feed_particles_follow_the_feed():
+    problem = fast_problem('numerics.method="fast"', "run.fed_length_lc=1.5")
+    res = sf.simulate(problem)
+    held = feeding.held_count(problem)
+    top = res.positions[-held:]
+    np.testing.assert_allclose(top[:, 0], 0.0, atol=1e-15)
+    np.testing.assert_allclose(res.velocities[-held:, 1], -problem.feed.speed, rtol=1e-12)
+
+
+# ------------------------------------------------------------------ against the reference
+
+
+def test_short_dynamic_run_agrees_with_the_reference():
+    # The paper's dynamic case at full contact stiffness, 3 l_c fed (start-up, the sheet
+    # buckling near the feed): same final shape to a few thousandths of l_c.
+    base = ["run.fed_length_lc=3.05", "run.frames=10"]
+    l_c = None
+    out = {}
+    for method in ("reference", "fast"):
+        problem = config.load(ROOT / "examples" / "dynamic.toml",
+                                 [*base, f'numerics.method="{method}"'])
+        l_c = problem.derived.gravitobending_length
+        res = sf.simulate(problem)
+        out[method] = res
+    a, b = out["reference"].positions, out["fast"].positions
+    assert abs(len(a) - len(b)) <= 1  # the last insertion may fall one step either side
+    a, b = a[: min(len(a), len(b))], b[: min(len(a), len(b))]
+    rms = np.sqrt((np.linalg.norm(a - b, axis=1) ** 2).mean()) / l_c
+    assert rms < 0.02
+    ea, eb = out["reference"].summary["energy"], out["fast"].summary["energy"]
+    assert eb["input_total"] == pytest.approx(ea["input_total"], rel=0.02)
+    sa, sb = out["reference"].summary["stats"], out["fast"].summary["stats"]
+    assert abs(sa["max_bending_angle_deg"] - sb["max_bending_angle_deg"]) < 1.0
+    assert sb["steps"] * 100 < sa["steps"]
+
+
+@pytest.mark.slow
+def test_accuracy_contract_against_the_reference(tmp_path):
+    """The 4 cases of docs/methods.md: steady l_f, w_f, h_f within 2%, same morphology.
+
+    Runs bench/methods.py's case set (reference and fast); ~30 min on 2 cores.
+    """
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_methods", ROOT / "bench" / "methods.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = bench.run_contract(["reference", "fast"], out=tmp_path)
+    (tmp_path / "contract.json").write_text(json.dumps(rows, indent=1, default=float))
+    failures = bench.contract_failures(rows, "fast", tol=0.02)
+    assert not failures, failures
