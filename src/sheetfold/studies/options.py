@@ -85,13 +85,14 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     return row
 
 
-def run_variant(args: tuple[str, list[str], float]) -> tuple[str, dict[str, Any]]:
+def run_variant(args: tuple[str, list[str], float, list[str]]) -> tuple[str, dict[str, Any]]:
     from .. import config
     from ..cli import _analyser
     from ..simulation import UnstableRunError, simulate
 
-    name, overrides, fed = args
-    problem = config.load(ROOT_EXAMPLE, [*overrides, f"run.fed_length_lc={fed}", "run.frames=200"])
+    name, overrides, fed, base = args
+    problem = config.load(ROOT_EXAMPLE, [*base, *overrides, f"run.fed_length_lc={fed}",
+                                         "run.frames=200"])
     frames: list[np.ndarray] = []
     kicks: list[float] = []
 
@@ -140,16 +141,22 @@ def cmd(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(name, ov, args.fed_length_lc) for name, ov in variants().items()]
+    base = list(args.set or [])
+    jobs = [(name, ov, args.fed_length_lc, base) for name, ov in variants().items()
+            if not any(o.split("=")[0] == b.split("=")[0] for o in ov for b in base)]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = dict(pool.map(run_variant, jobs))
-    write_json_atomic(out / "options.json", {"fed_length_lc": args.fed_length_lc,
-                                             "case": str(ROOT_EXAMPLE.name), "rows": rows})
-    text = (f"Dynamic case ({ROOT_EXAMPLE.name}), {args.fed_length_lc:g} l_c fed. "
-            "Made by `sheetfold options-study`.\n\n" + table(rows))
-    tmp = out / "options.md.tmp"
+    write_json_atomic(out / f"{args.name}.json", {"fed_length_lc": args.fed_length_lc,
+                                                 "case": str(ROOT_EXAMPLE.name), "base": base,
+                                                 "rows": rows})
+    command = " ".join(["sheetfold options-study", f"--fed-length-lc {args.fed_length_lc:g}",
+                        *[f"--set {b}" for b in base], f"--name {args.name}"])
+    text = (f"Dynamic case ({ROOT_EXAMPLE.name}), {args.fed_length_lc:g} l_c fed"
+            + (f", base: {', '.join(base)}" if base else "") + f". Made by `{command}`.\n\n"
+            + table(rows))
+    tmp = out / f"{args.name}.md.tmp"
     tmp.write_text(text)
-    tmp.replace(out / "options.md")
+    tmp.replace(out / f"{args.name}.md")
     print(text)
     return 0
 
@@ -160,8 +167,12 @@ def register(subparsers) -> None:
     p.add_argument("--fed-length-lc", type=float, default=40.0)
     p.add_argument("--out", default="docs/options")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="applied to every variant (a variant of the same key is dropped)")
+    p.add_argument("--name", default="options", help="output file stem (OUT/NAME.json, .md)")
     p.set_defaults(func=cmd)
 
 
 if __name__ == "__main__":
-    sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=40.0, jobs=2)))
+    sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=40.0, jobs=2, set=[],
+                                    name="options")))
