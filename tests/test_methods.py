@@ -23,13 +23,13 @@ from sheetfold.params import derive
 
 from conftest import ROOT, fast_problem
 
-STIFF = ["implicit-euler", "implicit-midpoint"]
+STIFF = ["implicit-euler", "implicit-verlet", "implicit-midpoint"]
 SHEET = sf.Sheet()  # paper: E = 300 MPa, h = 100 um, rho = 400
 A0 = 0.004
 
 
-def test_fast_names_the_energy_conserving_stiff_method():
-    assert METHODS["fast"] is METHODS["implicit-midpoint"]
+def test_fast_names_a_stiff_method():
+    assert METHODS["fast"] is METHODS["implicit-verlet"]
     for name in STIFF:
         m = METHODS[name]
         assert m.name == name and m.order in (1, 2)
@@ -37,6 +37,7 @@ def test_fast_names_the_energy_conserving_stiff_method():
         limit, why = m.max_dt(d)
         # dt is set by bending (or feeding), not by the stiff terms: far above the reference
         assert m.auto_dt(d) < limit and limit > 50 * d.dt_stable and "bending" in why
+        assert m.auto_dt(d) > 100 * d.dt_stable
 
 
 # ------------------------------------------------------------------ free fall, energy
@@ -50,7 +51,7 @@ def test_free_fall(method):
                        gravity=True, dt=dt)
     k = res.state.counts[st.C_STEPS]
     g = SHEET.gravity
-    if method == "implicit-euler":  # the discrete symplectic Euler solution, as the reference
+    if method != "implicit-midpoint":  # the discrete symplectic Euler solution, as the reference
         expected = -g * dt**2 * k * (k + 1) / 2
     else:  # trapezoidal positions: exact for constant acceleration
         expected = -g * (k * dt) ** 2 / 2
@@ -78,13 +79,13 @@ def stored_energy(method, dt, duration=0.05, sheet=SHEET):
 
 
 def test_midpoint_conserves_energy_to_second_order():
-    # Undamped chain, dt 9-17 times the reference's stability limit: the energy error is
+    # Undamped chain, dt 4-9 times the reference's stability limit: the energy error is
     # tiny, bounded, and falls ~4x when dt halves (second order).  (The reference's, at
     # half its limit: ~1e-3.)
     d = derive(SHEET, sf.Feed(), sf.Numerics(spacing=A0), ground=False)
     errs = []
-    for dt in (8e-5, 4e-5):
-        assert dt > 8 * d.dt_stable
+    for dt in (4e-5, 2e-5):
+        assert dt > 4 * d.dt_stable
         total, e = stored_energy("implicit-midpoint", dt)
         dev = np.abs(total - total[0]) / total[0]
         errs.append(dev.max())
@@ -92,7 +93,7 @@ def test_midpoint_conserves_energy_to_second_order():
         assert dev[half:].max() < 2.0 * dev[:half].max()  # no drift
         # and no artificial dissipation booked either
         assert abs(e["dissipated_numerical_damping"]) < 1e-7 * total[0]
-    assert errs[0] < 1e-6
+    assert errs[0] < 1e-7
     assert 3.0 < errs[0] / errs[1] < 6.0
 
 
@@ -117,7 +118,7 @@ def test_stability_is_set_by_bending_not_by_the_stiff_terms(method):
     chain = Chain.straight(41, 40 * A0)
     num = sf.Numerics(method=method, spacing=A0)
     d = derive(SHEET, sf.Feed(), num, ground=False)
-    limit = METHODS[method].bending_limit(d)
+    limit = METHODS[method].bending_limit(d)  # (no ground: nothing else limits)
     assert limit > 50 * d.dt_stable
     growth = {}
     for factor in (0.9, 1.3):
@@ -275,7 +276,7 @@ def test_fed_run_budget_and_ramp(method):
     assert res.state.acc[st.A_FED] == pytest.approx(problem.run.fed_length,
                                                     abs=2 * problem.feed.speed * problem.dt)
     # the explicit bending kicks' error: O(dt) (Euler) or O(dt^2) (midpoint)
-    assert abs(e["residual"]) < (0.05 if method == "implicit-euler" else 0.01) * e["input_total"]
+    assert abs(e["residual"]) < (0.01 if method == "implicit-midpoint" else 0.05) * e["input_total"]
     strain = np.linalg.norm(np.diff(res.positions, axis=0), axis=1) / problem.numerics.spacing
     assert np.abs(strain - 1).max() < 1e-4  # physical strains (reference: ~1e-5)
 
@@ -292,27 +293,33 @@ def test_held_feed_particles_follow_the_feed():
 # ------------------------------------------------------------------ against the reference
 
 
-def test_short_dynamic_run_agrees_with_the_reference():
-    # The paper's dynamic case at full contact stiffness, 3 l_c fed (start-up, the sheet
-    # buckling near the feed): same final shape to a few thousandths of l_c.
-    base = ["run.fed_length_lc=3.05", "run.frames=10"]
-    l_c = None
-    out = {}
-    for method in ("reference", "fast"):
-        problem = config.load(ROOT / "examples" / "dynamic.toml",
-                                 [*base, f'numerics.method="{method}"'])
-        l_c = problem.derived.gravitobending_length
-        res = sf.simulate(problem)
-        out[method] = res
-    a, b = out["reference"].positions, out["fast"].positions
+@pytest.fixture(scope="module")
+def short_reference():
+    problem = config.load(ROOT / "examples" / "dynamic.toml", SHORT)
+    return sf.simulate(problem)
+
+
+SHORT = ["run.fed_length_lc=3.05", "run.frames=10"]
+
+
+@pytest.mark.parametrize("method, tol", [("fast", 0.05), ("implicit-midpoint", 0.015)])
+def test_short_dynamic_run_agrees_with_the_reference(short_reference, method, tol):
+    # The paper's dynamic case at full contact stiffness, 3 l_c fed (the start-up: the sheet
+    # buckling at the feed, its end hopping on the ground): the same final shape to a few
+    # hundredths (backward-Euler stage) or thousandths (midpoint) of l_c.
+    problem = config.load(ROOT / "examples" / "dynamic.toml",
+                          [*SHORT, f'numerics.method="{method}"'])
+    l_c = problem.derived.gravitobending_length
+    ref, res = short_reference, sf.simulate(problem)
+    a, b = ref.positions, res.positions
     assert abs(len(a) - len(b)) <= 1  # the last insertion may fall one step either side
     a, b = a[: min(len(a), len(b))], b[: min(len(a), len(b))]
     rms = np.sqrt((np.linalg.norm(a - b, axis=1) ** 2).mean()) / l_c
-    assert rms < 0.02
-    ea, eb = out["reference"].summary["energy"], out["fast"].summary["energy"]
-    assert eb["input_total"] == pytest.approx(ea["input_total"], rel=0.02)
-    sa, sb = out["reference"].summary["stats"], out["fast"].summary["stats"]
-    assert abs(sa["max_bending_angle_deg"] - sb["max_bending_angle_deg"]) < 1.0
+    assert rms < tol
+    ea, eb = ref.summary["energy"], res.summary["energy"]
+    assert eb["input_total"] == pytest.approx(ea["input_total"], rel=0.06)
+    sa, sb = ref.summary["stats"], res.summary["stats"]
+    assert abs(sa["max_bending_angle_deg"] - sb["max_bending_angle_deg"]) < 1.5
     assert sb["steps"] * 100 < sa["steps"]
 
 

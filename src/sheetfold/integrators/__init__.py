@@ -7,14 +7,15 @@ A method is a class with ``name``, ``order``, ``auto_dt(derived) -> float``,
 
 from __future__ import annotations
 
-from .implicit import ImplicitEuler, ImplicitMidpoint
+from .implicit import ImplicitEuler, ImplicitMidpoint, ImplicitVerlet
 from .semi_implicit import SemiImplicitEuler
 
 METHODS = {
     "reference": SemiImplicitEuler,
     "implicit-euler": ImplicitEuler,
     "implicit-midpoint": ImplicitMidpoint,
-    "fast": ImplicitMidpoint,  # the fastest method that meets the accuracy contract (docs/methods.md)
+    "implicit-verlet": ImplicitVerlet,
+    "fast": ImplicitVerlet,  # the fastest method that meets the accuracy contract (docs/methods.md)
 }
 
 __all__ = ["METHODS", "SemiImplicitEuler"]

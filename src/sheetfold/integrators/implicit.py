@@ -77,6 +77,7 @@ from .semi_implicit import _insert_if_due, feed_speed
 
 EULER = 0
 MIDPOINT = 1
+VERLET = 2
 
 #: Active-set passes for the contact per step (each re-solves from the first change).
 MAX_CONTACT_PASSES = 8
@@ -93,7 +94,8 @@ _SXX, _SXY, _SYY = 18, 19, 20  # diagonal block without contact
 _BX, _BY = 21, 22  # right-hand side without contact
 _PX, _PY = 23, 24  # predictor positions x + alpha dt v1
 _YE = 25  # contact predictor y + dt v1_y
-N_SCRATCH = 26
+_KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
+N_SCRATCH = 27
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -172,7 +174,7 @@ def _kick(s, bw, scr, n, dt, m, second):
         by = ry - prev_y
         prev_x = rx
         prev_y = ry
-        f = scr[i, _TH]
+        f = scr[i, _KP]
         if second:
             f = 1.0 - f
         if f == 0.0:
@@ -406,6 +408,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
     feeding = p[P_FEED] > 0.0
     gap = int(p[P_TOUCH_GAP])
     midpoint = scheme == MIDPOINT
+    split = scheme != EULER  # Strang splitting: half bending kicks around the stage
     alpha = 0.5 if midpoint else 1.0  # where the springs are evaluated: mid-step / end
     for _ in range(nsteps):
         n = s.counts[C_N]
@@ -422,14 +425,15 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
                 s.vel[i, 1] = -v_feed
         # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
         for i in range(n):
-            th = 1.0
-            if midpoint:
-                th = 0.5
-                if ground and not (s.flags[i] & HELD_Y):
-                    y = s.pos[i, 1]
-                    if y < 0.0 or y + dt * s.vel[i, 1] < 0.0:
-                        th = 1.0
+            th = 0.5 if midpoint else 1.0
+            kp = 0.5 if split else 1.0
+            if split and ground and not (s.flags[i] & HELD_Y):
+                y = s.pos[i, 1]
+                if y < 0.0 or y + dt * s.vel[i, 1] < 0.0:
+                    th = 1.0
+                    kp = 1.0
             scr[i, _TH] = th
+            scr[i, _KP] = kp
         # 1. bending kick at (x, v)
         d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw)
         w_bound = _kick(s, bw, scr, n, dt, m, False)
@@ -560,7 +564,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
             pox = ox
             poy = oy
         # 5. second bending kick (midpoint: velocity Verlet)
-        if midpoint:
+        if split:
             d_bend2, _ = _bending(s.pos, s.vel, n, p, bw)
             w_bound += _kick(s, bw, scr, n, dt, m, True)
             d_bend = 0.5 * (d_bend + d_bend2)
@@ -656,13 +660,19 @@ class _ImplicitBase:
         return min(cls.BENDING_FRACTION * cls.bending_limit(derived),
                    cls.feed_limit(derived) / cls.FEED_STEPS)
 
+    #: Largest dt accepted, as a fraction of the bending kicks' stability limit.
+    MAX_FRACTION = 1.0
+
     @classmethod
     def max_dt(cls, derived: Derived) -> tuple[float, str]:
-        bend = cls.bending_limit(derived)
+        bend = cls.MAX_FRACTION * cls.bending_limit(derived)
         feed = cls.feed_limit(derived)
         if bend <= feed:
-            return bend, (f"stability limit of {cls.name}'s explicit bending kicks "
-                          "(transverse zig-zag mode)")
+            if cls.MAX_FRACTION == 1.0:
+                return bend, (f"stability limit of {cls.name}'s explicit bending kicks "
+                              "(transverse zig-zag mode)")
+            return bend, (f"{cls.MAX_FRACTION:g} x the bending kicks' limit: stability of "
+                          f"{cls.name} through hard impacts (measured)")
         return feed, "the feed inserts at most one particle per step: V0 dt <= a0"
 
     @classmethod
@@ -681,6 +691,15 @@ class ImplicitEuler(_ImplicitBase):
     scheme = EULER
 
 
+class ImplicitVerlet(_ImplicitBase):
+    """``method = "implicit-verlet"``: linearly implicit Euler (stiff) in a Strang splitting
+    with velocity-Verlet bending kicks."""
+
+    name = "implicit-verlet"
+    order = 1
+    scheme = VERLET
+
+
 class ImplicitMidpoint(_ImplicitBase):
     """``method = "implicit-midpoint"``: implicit midpoint (stiff) in a Strang splitting with
     velocity-Verlet bending; energy conserving without dampers."""
@@ -688,3 +707,8 @@ class ImplicitMidpoint(_ImplicitBase):
     name = "implicit-midpoint"
     order = 2
     scheme = MIDPOINT
+    #: Largest dt accepted, as a fraction of the bending kicks' limit: where the midpoint
+    #: particles meet the backward-Euler ones at the ground, a hard impact (a strip standing
+    #: on the ground, its top set moving at 1 m/s) goes unstable above ~1/8 of it (measured,
+    #: bench/pyelastica_compare.py set-up: stable at 4e-5 s, unstable at 8e-5 s, a0 = 4 mm).
+    MAX_FRACTION = 1.0 / 8.0
