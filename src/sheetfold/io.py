@@ -165,6 +165,12 @@ class TrajectoryWriter:
             self.f.close()
 
 
+def open_for_reading(path: Path) -> h5py.File:
+    """Open a trajectory read-only without HDF5's file lock, so a running simulation's file
+    can be looked at (plot, analyse) while it is written; the writer flushes whole frames."""
+    return h5py.File(path, "r", locking=False)
+
+
 class Trajectory:
     """Read access to a trajectory file: frames as arrays trimmed to their particle count."""
 
@@ -173,7 +179,7 @@ class Trajectory:
         if path.is_dir():
             path = path / TRAJECTORY
         self.path = path
-        with h5py.File(path, "r") as f:
+        with open_for_reading(path) as f:
             self.attrs = dict(f.attrs)
             self.time = f["time"][:]
             self.n = f["n"][:]
@@ -187,17 +193,17 @@ class Trajectory:
         return len(self.time)
 
     def positions(self, frame: int) -> np.ndarray:
-        with h5py.File(self.path, "r") as f:
+        with open_for_reading(self.path) as f:
             return f["positions"][frame, : self.n[frame]]
 
     def velocities(self, frame: int) -> np.ndarray:
-        with h5py.File(self.path, "r") as f:
+        with open_for_reading(self.path) as f:
             return f["velocities"][frame, : self.n[frame]]
 
     def frames(self, which: list[int] | None = None):
         """Yield (time, positions) for the given frames (all by default)."""
         which = range(len(self)) if which is None else which
-        with h5py.File(self.path, "r") as f:
+        with open_for_reading(self.path) as f:
             ds = f["positions"]
             for k in which:
                 yield self.time[k], ds[k, : self.n[k]]

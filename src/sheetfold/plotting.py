@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 
-from .io import TRAJECTORY, Trajectory
+from .io import TRAJECTORY, Trajectory, open_for_reading
 from .params import ParameterError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -184,10 +184,8 @@ def frames_evenly(traj: Trajectory, n: int, t_range: tuple[float, float] | None 
 def extent(traj: Trajectory, frames: Sequence[int] | None = None, block: int = 64
            ) -> tuple[float, float, float, float]:
     """(xmin, xmax, ymin, ymax) [m] over the given frames (default: all frames in the file)."""
-    import h5py
-
     lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
-    with h5py.File(traj.path, "r") as f:
+    with open_for_reading(traj.path) as f:
         ds = f["positions"]
         if frames is None:
             for k in range(0, len(traj), block):
