@@ -131,9 +131,10 @@ OPTION_CHOICES: dict[str, tuple[tuple[str, ...], str, str]] = {
     # paper-literal kinetic law f = -mu_f |f_c| sign(v_t), which lets resting particles creep.
     "friction_model": (("stick", "kinetic"), "kinetic", "stick"),
     # Feed point holds the sheet pinned (one particle, the paper) or clamped (vertical tangent,
-    # two particles: a nip).  A physical choice, not a numerical one: it changes l_f by ~60%
-    # (docs/model.md), and only pinned follows the paper's trend l_f < l_f(quasistatic).
-    "feed_boundary": (("pinned", "clamped"), "pinned", "pinned"),
+    # two particles: a nip).  A physical choice: clamped folds periodically and reaches the
+    # steady state of the paper's Fig. 5, robustly to every numerical option; pinned folds
+    # irregularly (double touchdowns, no steady state in 80 l_c) (docs/model.md).
+    "feed_boundary": (("pinned", "clamped"), "pinned", "clamped"),
     # New particle at the feed point with an unstretched segment (paper), or with the strain of
     # the segment below it so the column sees no jump in axial force (no kick).
     "insertion": (("paper", "matched"), "paper", "matched"),
