@@ -109,10 +109,10 @@ def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path):
     f = sweep_file(tmp_path, """
 [sweep]
 workers = 2
-case_timeout = 2.0
+case_timeout = 8.0
 [grid]
 "feed.froude" = [4.0, 0.1, 0.11, -1.0]
-""", fed_length_lc=12.0)  # ~0.3 s at froude 4; > 5 s at froude 0.1, killed at 2 s
+""", fed_length_lc=30.0)  # ~1 s at froude 4 (margin for a loaded machine); ~30 s at 0.1: killed at 8 s
     s = sp.load(f)
     out = tmp_path / "out"
     victim = task_for(s, froude=0.11)
