@@ -1,10 +1,12 @@
 """Reference-kernel benchmark: ns per particle-step on a fed-sheet run, and wall seconds per
 simulated second for the paper's dynamic case.
 
-    python bench/kernel.py [--fed-length-lc 6] [--json bench/results/kernel.json]
+    python bench/kernel.py [--fed-length-lc 6] [--repeat 3] [--json bench/results/kernel.json]
 
 Runs the dynamic case (H = 9 l_c, V0 = 0.5 sqrt(gH), mu/mu_* = 2) with the default
-numerics on one core (numba runs single-threaded), after a warm-up that compiles the kernel.
+numerics on one core (numba runs single-threaded), after a warm-up that compiles the kernel;
+``--repeat N`` runs it N times and reports the fastest (the least disturbed by other load),
+with every run's numbers kept in the JSON.
 """
 
 from __future__ import annotations
@@ -63,11 +65,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fed-length-lc", type=float, default=6.0)
     ap.add_argument("--spacing-lc", type=float, default=0.1)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     run_case(0.05, args.spacing_lc)  # warm-up: compile / load the numba cache
-    row = run_case(args.fed_length_lc, args.spacing_lc)
-    out = {"benchmark": "reference kernel, dynamic case", "machine": machine(), "result": row}
+    runs = [run_case(args.fed_length_lc, args.spacing_lc) for _ in range(max(1, args.repeat))]
+    row = min(runs, key=lambda r: r["ns_per_particle_step"])
+    out = {"benchmark": "reference kernel, dynamic case", "machine": machine(), "result": row,
+           "all_runs": runs}
     print(json.dumps(out, indent=2))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
