@@ -133,7 +133,7 @@ OPTION_CHOICES: dict[str, tuple[tuple[str, ...], str, str]] = {
     # Feed point holds the sheet pinned (one particle, the paper) or clamped (vertical tangent,
     # two particles: a nip).  A physical choice: clamped folds periodically and reaches the
     # steady state of the paper's Fig. 5, robustly to every numerical option; pinned folds
-    # irregularly (double touchdowns, no steady state in 80 l_c) (docs/model.md).
+    # irregularly (double touchdowns, folds of 0.8 to 9 l_c) (docs/model.md).
     "feed_boundary": (("pinned", "clamped"), "pinned", "clamped"),
     # New particle at the feed point with an unstretched segment (paper), or with the strain of
     # the segment below it so the column sees no jump in axial force (no kick).
