@@ -44,6 +44,22 @@ def feed_speed(t, v0, ramp_time):
     return v0 * s * s
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def move_feed(s, p, t, dt):
+    """Set the feed-held particles to the feed velocity for the step at t; returns it.
+
+    The feed's work to change their speed (the start-up ramp) goes to the ledger.
+    """
+    m = p[P_MASS]
+    v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
+    n = s.counts[C_N]
+    for i in range(n - int(p[P_FEED_HELD]), n):
+        s.acc[A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2 - s.vel[i, 1] ** 2)
+        s.vel[i, 0] = 0.0
+        s.vel[i, 1] = -v_feed
+    return v_feed
+
+
 @njit(cache=True, error_model="numpy")
 def _insert_if_due(s, p):
     """Feeding (Sec. II C): add a particle at the feed point once the top one is far enough.
@@ -238,15 +254,7 @@ def advance(s, p, nsteps):
         t = s.acc[A_TIME]
         if feeding and n + 1 >= s.pos.shape[0]:
             return FULL
-        v_feed = 0.0
-        if feeding:
-            v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
-            for i in range(n - int(p[P_FEED_HELD]), n):
-                # the feed's work to change the held particles' speed (start-up ramp)
-                s.acc[A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2
-                                                  - s.vel[i, 1] ** 2)
-                s.vel[i, 0] = 0.0
-                s.vel[i, 1] = -v_feed
+        v_feed = move_feed(s, p, t, dt) if feeding else 0.0
         d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w)
         d_num = 0.0
         d_fric = 0.0
