@@ -40,9 +40,11 @@ K_FACTOR, ZETA = 1000.0, 1.0
 
 
 def sheetfold_run(duration: float, method: str = "fast", dt: float | None = None,
-                  frames: int = 10):
+                  frames: int = 10, unchecked: bool = False):
+    """``unchecked``: bypass the method's stated dt limit (to find where it really fails)."""
     import sheetfold as sf
     from sheetfold.chain import Chain
+    from sheetfold.integrators import METHODS
 
     sheet = sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G)
     chain = Chain.straight(N_SEG + 1, L, angle=math.pi / 2 - TILT)
@@ -52,10 +54,18 @@ def sheetfold_run(duration: float, method: str = "fast", dt: float | None = None
     num = sf.Numerics(method=method, spacing=A0, friction=MU,
                       contact_stiffness_factor=K_FACTOR,
                       options=sf.Options(contact_damping_ratio=ZETA, feed_boundary="pinned"))
-    t0 = time.perf_counter()
-    res = sf.integrate(chain, sheet, num, duration=duration, frames=frames, ground=True,
-                       gravity=True, dt=dt)
-    wall = time.perf_counter() - t0
+    cls = METHODS[method]
+    saved = getattr(cls, "MAX_FRACTION", None)
+    if unchecked and saved is not None:
+        cls.MAX_FRACTION = 1.0
+    try:
+        t0 = time.perf_counter()
+        res = sf.integrate(chain, sheet, num, duration=duration, frames=frames, ground=True,
+                           gravity=True, dt=dt)
+        wall = time.perf_counter() - t0
+    finally:
+        if saved is not None:
+            cls.MAX_FRACTION = saved
     return res, wall
 
 
@@ -173,9 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     limits = sheetfold_limits()
     probe = 0.01
 
-    def sf_probe(duration, dt):
+    def sf_probe(duration, dt, unchecked=False):
         try:
-            return sheetfold_run(duration, dt=dt, frames=1)[0].positions
+            return sheetfold_run(duration, dt=dt, frames=1, unchecked=unchecked)[0].positions
         except Exception:  # noqa: BLE001 - unstable run
             return np.full((2, 2), np.nan)
 
@@ -188,7 +198,15 @@ def main(argv: list[str] | None = None) -> int:
 
     # the stated limit is the bending kicks'; the impulsive start here (the top set moving at
     # V0, an axial shock reflected at the ground) may need less: bisect both codes alike
-    sf_max = largest_stable_dt(sf_probe, 1e-6, limits["fast"]["max_dt"], probe)
+    from sheetfold.integrators import METHODS
+    from sheetfold.params import derive
+    import sheetfold as sf
+
+    d = derive(sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G),
+               sf.Feed(speed=V0), sf.Numerics(method="fast", spacing=A0))
+    bend = METHODS["fast"].bending_limit(d)
+    out["sheetfold_fast_bending_limit"] = bend
+    sf_max = largest_stable_dt(lambda T, dt: sf_probe(T, dt, True), 1e-6, bend, probe)
     pe_max = largest_stable_dt(pe_probe, 1e-8, 1e-5, probe)
     out["largest_stable_dt"] = {"sheetfold_fast": sf_max, "sheetfold_reference": limits["reference"]["max_dt"],
                                 "pyelastica": pe_max}

@@ -325,16 +325,18 @@ def test_short_dynamic_run_agrees_with_the_reference(short_reference, method, to
 
 @pytest.mark.slow
 def test_accuracy_contract_against_the_reference(tmp_path):
-    """The 4 cases of docs/methods.md: steady l_f, w_f, h_f within 2%, same morphology.
+    """The 4 cases of bench/methods.py (quasistatic, dynamic, point contact, high viscosity):
+    fast's fold metrics within 2% of the reference's, or, where the folding is irregular,
+    within 2 combined standard errors of the late-fold means; the same morphology.
 
-    Runs bench/methods.py's case set (reference and fast); ~30 min on 2 cores.
+    Runs the reference too: ~30 min on 2 cores.
     """
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("bench_methods", ROOT / "bench" / "methods.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    rows = bench.run_contract(["reference", "fast"], out=tmp_path)
+    rows = bench.run_contract(["reference", "fast"])
     (tmp_path / "contract.json").write_text(json.dumps(rows, indent=1, default=float))
-    failures = bench.contract_failures(rows, "fast", tol=0.02)
+    failures = bench.contract_failures(rows, "fast", tol=0.02, sigmas=2.0)
     assert not failures, failures

@@ -3,57 +3,46 @@
 The paper's explicit scheme needs dt ~ 1e-7 s because of the contact spring
 (k_c = 1000 k_a) and the axial waves (sqrt(E/rho) ~ 866 m/s); the physics of folding
 (bending, gravity, inertia at the fold scale) lives on time scales a thousand times longer.
-These methods treat the stiff terms implicitly and the soft ones explicitly, so dt is set
-by the bending modes and by accuracy, not by the stiff terms.
+These methods treat the stiff terms implicitly and bending explicitly, so dt is set by the
+bending kicks and by accuracy, not by the stiff terms (docs/methods.md has the details and
+the measurements).
 
 One step (``x``, ``v`` at t; held components keep their velocity; feeding as the reference):
 
-1. **Bending kick** (explicit): ``v1 = v + kappa dt B(x, v) / m`` with B the bending force
-   (elastic + viscous, `bending.element`).
-2. **Implicit stage** for the stiff forces S (axial springs and dashpots, contact spring and
-   dashpot), gravity and the numerical damping ``lambda``::
+1. **Bending kick** (explicit): ``v1 = v + kappa dt B(x, v) / m``, B the bending force
+   (elastic + viscous, `bending.element`); kappa = 1 for particles at the ground.
+2. **Implicit stage** for the stiff forces S (axial springs and dashpots, contact), gravity
+   and the numerical damping ``lambda``::
 
        m (v* - v1) = dt [ S(x + alpha dx, v1 + theta dv) + m g ] - lambda m v1
        dx = dt (v1 + theta dv)            (the position increment, dv = v* - v1)
 
-   solved by one Newton step about the predictor ``x + alpha dt v1`` (exact Hessian of the
-   springs, 2x2 blocks: ``k_a [(1 - a0/l) I + (a0/l) e e^T]`` with the negative transverse
-   part of compressed segments dropped, ``c_a e e^T`` for the dashpots): a block-tridiagonal
+   one Newton step about the predictor ``x + alpha dt v1`` (exact Hessian of the springs,
+   2x2 blocks ``k_a [(1 - a0/l) I + (a0/l) e e^T]`` with the negative transverse part of
+   compressed segments dropped, ``c_a e e^T`` for the dashpots): a block-tridiagonal
    system, symmetric in ``w = theta dv``, solved by block Thomas elimination in O(N).
-   Linearising about the predictor (not about x) keeps the geometric nonlinearity of the
-   drift (the stretch a rotating segment would get) inside the step, so strains stay at
-   their physical 1e-5 without further iterations.
-   Contact: the particles predicted below the ground (``y + dt v1_y < 0``) get the contact
-   spring and dashpot at the end of the step; an active-set loop drops those the ground
-   would pull and adds those that end up below it (re-solving from the first change).
-3. **Friction** after the normal solve, in closed form per particle
-   (`contact.friction_force` on the trial tangential velocity v*).
-4. **Positions** ``x += dt (v1 + theta (v+ - v1))``.
-5. **Second bending kick** (midpoint scheme only) ``v+ += dt/2 B(x+, v+) / m``.
+   Contact: the particles predicted below the ground get the contact spring and dashpot at
+   the end of the step; an active set releases those the ground would pull and adds those
+   that end below it; an impact leaves with the reference law's rebound (`restitution`).
+3. **Friction** after the normal solve, in closed form per particle (`contact.friction_force`).
+4. **Positions** ``x += dx``; a second bending kick ``(1 - kappa) dt B(x+, v+) / m``.
 
-Schemes:
+Schemes (alpha, theta, kappa away from the ground):
 
-* ``implicit-euler`` (alpha = theta = kappa = 1): linearly implicit Euler for the stiff
-  terms, symplectic Euler for bending.  First order.  L-stable on the stiff terms: their
-  unresolved oscillations (axial waves, contact vibration) are damped, so it adds numerical
-  dissipation of O(dt) to the slow motion too.
-* ``implicit-midpoint`` (alpha = 1/2, theta = kappa = 1/2): implicit midpoint (trapezoidal)
-  for the stiff terms inside a Strang splitting with velocity-Verlet bending kicks.
-  Second order and symmetric for the conservative forces; without dampers it conserves
-  energy (no drift, error O(dt^2)).  Particles at the ground (predicted in contact at the
-  start of the step) use theta = kappa = 1 (backward Euler, one full bending kick before
-  the solve) so that the unresolved contact spring is damped and static friction sees
-  every force of the step.
+* ``implicit-euler`` (1, 1, 1): linearly implicit Euler + symplectic Euler bending. Order 1.
+* ``implicit-verlet`` (1, 1, 1/2), ``method = "fast"``: the backward-Euler stage in a Strang
+  splitting with velocity-Verlet bending kicks.  Order 1; L-stable on the stiff terms.
+* ``implicit-midpoint`` (1/2, 1/2, 1/2): implicit midpoint with energy-momentum springs in
+  the Strang splitting.  Order 2 and energy conserving for the conservative forces away
+  from the ground; the particles at the ground use theta = 1.
 
-Energy ledger (the reference's slots; ``v_bar`` = the stage's mean velocity, so kinetic
-energy changes exactly by the work done): each damper's and the friction's work, held
-components' constraint work, inserted energy (`_insert_if_due`), lambda's ``lambda m v1 .
-v_bar``, and, in ``dissipated_numerical_damping``, the energy the implicit stage does not
-conserve: minus (work of its conservative forces + change of their potential energy)
-(springs, contact spring, gravity), measured exactly per element each step.  For
-implicit-euler this is its algorithmic dissipation; for implicit-midpoint it is ~0.  The
-budget residual is then the O(dt) (Euler) or O(dt^2) (midpoint) error of the explicit
-bending kicks.
+Energy ledger (the reference's slots; each work with the stage's mean velocity, so kinetic
+energy changes exactly by the work done): dampers, friction, the held components'
+constraint work, lambda, inserted energy (`_insert_if_due`); the contact as one element
+(``dissipated_contact_damping`` = minus its work minus the change of its energy); and in
+``dissipated_numerical_damping`` the energy the implicit stage does not conserve (minus the
+work of its springs and gravity minus the change of their energy, exactly per element).
+The budget residual is the error of the explicit bending kicks.
 """
 
 from __future__ import annotations
@@ -660,19 +649,19 @@ class _ImplicitBase:
         return min(cls.BENDING_FRACTION * cls.bending_limit(derived),
                    cls.feed_limit(derived) / cls.FEED_STEPS)
 
-    #: Largest dt accepted, as a fraction of the bending kicks' stability limit.
-    MAX_FRACTION = 1.0
+    #: Largest dt accepted, as a fraction of the bending kicks' stability limit: with the
+    #: ground, the one-step linearisation of the stage is less forgiving than the kicks (the
+    #: fed dynamic case goes unstable at 0.94 of it and creates energy at 1/2; measured).
+    MAX_FRACTION = 1.0 / 4.0
 
     @classmethod
     def max_dt(cls, derived: Derived) -> tuple[float, str]:
         bend = cls.MAX_FRACTION * cls.bending_limit(derived)
         feed = cls.feed_limit(derived)
         if bend <= feed:
-            if cls.MAX_FRACTION == 1.0:
-                return bend, (f"stability limit of {cls.name}'s explicit bending kicks "
-                              "(transverse zig-zag mode)")
-            return bend, (f"{cls.MAX_FRACTION:g} x the bending kicks' limit: stability of "
-                          f"{cls.name} through hard impacts (measured)")
+            return bend, (f"{cls.MAX_FRACTION:g} x the stability limit of {cls.name}'s explicit "
+                          "bending kicks (transverse zig-zag mode), the margin its implicit "
+                          "stage needs at the ground (measured, docs/methods.md)")
         return feed, "the feed inserts at most one particle per step: V0 dt <= a0"
 
     @classmethod
