@@ -58,10 +58,9 @@ from ..params import Derived, stability_limit
 from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
                      A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_N, C_STEPS, C_TOP_LANDED,
                      C_TOUCHDOWNS, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_CA, P_CN, P_DT,
-                     P_BENDING_PAPER, P_CB, P_FEED, P_FEED_HELD, P_FRICTION_MODEL, P_G, P_GROUND,
-                     P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_RAMP_TIME, P_TOUCH_GAP,
-                     P_V0)
-from .semi_implicit import _insert_if_due, feed_speed
+                     P_BENDING_PAPER, P_CB, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND,
+                     P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
+from .semi_implicit import _insert_if_due, move_feed
 
 
 EULER = 0
@@ -406,12 +405,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
             return FULL
         v_feed = 0.0
         if feeding:
-            v_feed = feed_speed(t + 0.5 * dt, p[P_V0], p[P_RAMP_TIME])
-            for i in range(n - int(p[P_FEED_HELD]), n):
-                s.acc[A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2
-                                                  - s.vel[i, 1] ** 2)
-                s.vel[i, 0] = 0.0
-                s.vel[i, 1] = -v_feed
+            v_feed = move_feed(s, p, t, dt)
         # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
         for i in range(n):
             th = 0.5 if midpoint else 1.0
