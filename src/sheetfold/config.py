@@ -34,7 +34,8 @@ KEYS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "froude": ("-", 0.5, "V0 / sqrt(g H)"),
     },
     "numerics": {
-        "method": ("-", "reference", "time integrator: " + "reference"),
+        "method": ("-", "reference", "time integrator: reference (the paper's), implicit-euler, "
+                   "implicit-verlet (= fast), implicit-midpoint (docs/methods.md)"),
         "dt": ("s", "auto", "time step, or \"auto\" (0.5 x the stability limit)"),
         "spacing_lc": ("-", 0.1, "particle spacing a0 / l_c (or n_particles, spacing)"),
         "n_particles": ("-", None, "initial particle count N, a0 = H / (N - 1)"),
