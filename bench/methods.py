@@ -4,7 +4,7 @@
     python bench/methods.py --quick              # short runs only (~3 min): a smoke test
     python bench/methods.py --no-sweep --no-growth --cases dynamic
 
-For each method (reference, implicit-euler, implicit-verlet = fast, implicit-midpoint) and each case
+For each method (reference, implicit-euler, implicit-verlet, implicit-midpoint = fast) and each case
 (quasistatic, dynamic, point contact at V0/sqrt(gH) = 2, high viscosity mu/mu_* = 7.4) it
 records ns per particle-step, wall seconds per simulated second, total wall seconds, the
 speed-up over the reference measured in this run, and the fold metrics (steady state of the
@@ -48,7 +48,7 @@ QUICK = {
     "point_contact": ("dynamic.toml", ["feed.froude=2.0", "run.fed_length_lc=8",
                                        "run.frames=80"]),
 }
-METHOD_NAMES = ["reference", "implicit-euler", "implicit-verlet", "implicit-midpoint"]  # fast = implicit-verlet
+METHOD_NAMES = ["reference", "implicit-euler", "implicit-verlet", "implicit-midpoint"]  # fast = midpoint
 METRICS = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
 
 

@@ -30,11 +30,11 @@ One step (``x``, ``v`` at t; held components keep their velocity; feeding as the
 Schemes (alpha, theta, kappa away from the ground):
 
 * ``implicit-euler`` (1, 1, 1): linearly implicit Euler + symplectic Euler bending. Order 1.
-* ``implicit-verlet`` (1, 1, 1/2), ``method = "fast"``: the backward-Euler stage in a Strang
-  splitting with velocity-Verlet bending kicks.  Order 1; L-stable on the stiff terms.
-* ``implicit-midpoint`` (1/2, 1/2, 1/2): implicit midpoint with energy-momentum springs in
-  the Strang splitting.  Order 2 and energy conserving for the conservative forces away
-  from the ground; the particles at the ground use theta = 1.
+* ``implicit-verlet`` (1, 1, 1/2): the backward-Euler stage in a Strang splitting with
+  velocity-Verlet bending kicks.  Order 1; L-stable on the stiff terms.
+* ``implicit-midpoint`` (1/2, 1/2, 1/2), ``method = "fast"``: implicit midpoint with
+  energy-momentum springs in the Strang splitting.  Order 2 and energy conserving for the
+  conservative forces away from the ground; the particles at the ground use theta = 1.
 
 Energy ledger (the reference's slots; each work with the stage's mean velocity, so kinetic
 energy changes exactly by the work done): dampers, friction, the held components'
