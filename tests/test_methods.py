@@ -340,3 +340,39 @@ def test_accuracy_contract_against_the_reference(tmp_path):
     (tmp_path / "contract.json").write_text(json.dumps(rows, indent=1, default=float))
     failures = bench.contract_failures(rows, "fast", tol=0.02, sigmas=2.0)
     assert not failures, failures
+
+
+# ------------------------------------------------------------------ validations
+
+
+@pytest.mark.parametrize("method", STIFF)
+@pytest.mark.parametrize("nu", [0.0, 4000.0])
+def test_damped_beam_validation(method, nu):
+    # Appendix C (validation/damped_beam.py): the pinned beam released from its first mode,
+    # run with the stiff-aware method at its auto dt: frequency and damping ratio of the
+    # chain's exact first mode (the reference meets them to 1e-4; here 2e-3 and 1% + 1e-4,
+    # the bending kicks being first order in dt for the backward-Euler variants' viscous part).
+    from sheetfold.validation import damped_beam as db
+
+    n = 21
+    b = db.Beam()
+    chain = Chain.straight(n, b.length)
+    pos = chain.positions.copy()
+    a = db.AMPLITUDE * b.length
+    pos[:, 1] = a * np.sin(math.pi * pos[:, 0] / b.length)
+    pos[[0, -1], 1] = 0.0
+    chain = Chain(pos, spacing=chain.spacing).hold([0, n - 1])
+    ch, th = db.chain_theory(b, nu, n), db.theory(b, nu)
+    periods = db.default_periods(ch.damping_ratio)
+    res = sf.integrate(chain, b.sheet(nu), sf.Numerics(method=method, spacing=chain.spacing),
+                       duration=periods / ch.frequency_damped,
+                       frames=int(math.ceil(periods * db.FRAMES_PER_PERIOD)))
+    t = np.asarray(res.frames.time)
+    y = np.array([p[n // 2, 1] for p in res.frames.positions]) / a
+    tp, ap = db.find_peaks(t, y)
+    assert len(tp) >= 2
+    freq = float(np.mean(1.0 / np.diff(tp)))
+    zeta = float(np.mean(db.damping_ratio_from_peaks(ap)))
+    assert freq == pytest.approx(ch.frequency_damped, rel=2e-3)
+    assert freq == pytest.approx(th.frequency_damped, rel=0.006)
+    assert zeta == pytest.approx(ch.damping_ratio, rel=0.01, abs=1e-4)
