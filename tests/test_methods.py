@@ -29,7 +29,7 @@ A0 = 0.004
 
 
 def test_fast_names_a_stiff_method():
-    assert METHODS["fast"] is METHODS["implicit-midpoint"]
+    assert METHODS["fast"] is METHODS["implicit-verlet"]
     for name in STIFF:
         m = METHODS[name]
         assert m.name == name and m.order in (1, 2)
@@ -302,7 +302,7 @@ def short_reference():
 SHORT = ["run.fed_length_lc=3.05", "run.frames=10"]
 
 
-@pytest.mark.parametrize("method, tol", [("fast", 0.015), ("implicit-verlet", 0.05)])
+@pytest.mark.parametrize("method, tol", [("implicit-midpoint", 0.015), ("implicit-verlet", 0.05)])
 def test_short_dynamic_run_agrees_with_the_reference(short_reference, method, tol):
     # The paper's dynamic case at full contact stiffness, 3 l_c fed (the start-up: the sheet
     # buckling at the feed, its end hopping on the ground): the same final shape to a few

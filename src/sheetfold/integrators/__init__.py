@@ -15,7 +15,7 @@ METHODS = {
     "implicit-euler": ImplicitEuler,
     "implicit-midpoint": ImplicitMidpoint,
     "implicit-verlet": ImplicitVerlet,
-    "fast": ImplicitMidpoint,  # the fastest method that meets the accuracy contract (docs/methods.md)
+    "fast": ImplicitVerlet,  # the fastest method that meets the accuracy contract (docs/methods.md)
 }
 
 __all__ = ["METHODS", "SemiImplicitEuler"]
