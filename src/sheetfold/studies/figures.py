@@ -226,9 +226,14 @@ def plot_speed_sweep(doc: dict[str, Any], path: Path) -> None:
     from matplotlib.ticker import FuncFormatter
 
     fmt = FuncFormatter(lambda v, _: f"{v:g}")
+
+    def minor(v, _):
+        m = v / 10 ** math.floor(math.log10(v) + 1e-9)
+        return f"{v:g}" if round(m) in (2, 3, 5) and abs(m - round(m)) < 1e-6 else ""
+
     for axis in (a.xaxis, a.yaxis):
         axis.set_major_formatter(fmt)
-        axis.set_minor_formatter(fmt)
+        axis.set_minor_formatter(FuncFormatter(minor))
     a.tick_params(which="minor", labelsize=6)
     a.set_xlabel(r"$V_0/\sqrt{gH}$")
     a.set_ylabel("$l_f / l_c$")
@@ -360,10 +365,19 @@ def plot_convergence(doc: dict[str, Any], path: Path) -> None:
         a.set_xticks(x, names)
         a.set_ylabel("change (%)")
         b = c["values"]["base"]
+        for j, var in enumerate(("a0/2", "dt/2")):
+            v = c["values"][var]
+            err = [100 * math.hypot(v[k.replace("_lc", "_se_lc")] or 0,
+                                    b[k.replace("_lc", "_se_lc")] or 0) / (b[k] or 1)
+                   for k in keys]
+            ch = c["changes"][var]
+            a.errorbar(np.arange(3) + 0.1 * (j - 0.5),
+                       [100 * (ch[k] if ch[k] is not None else np.nan) for k in keys],
+                       yerr=err, fmt="none", ecolor="0.5", lw=0.8, capsize=2)
         a.set_title(f"{name}: Fr = {c['settings']['froude']:g}, $\\mu/\\mu_*$ = "
                     f"{c['settings']['viscosity_ratio']:g}, a0 = {c['settings']['spacing_lc']:g} "
-                    f"$l_c$\nbase: $l_f$ = {b['fold_length_lc'] or float('nan'):.2f}, "
-                    f"{b['morphology']}", fontsize=7.5)
+                    f"$l_c$\nbase: $l_f$ = {b['fold_length_lc'] or float('nan'):.2f} $l_c$ "
+                    f"({b['n']} folds), {b['morphology']}; bars: 1 SE", fontsize=7.5)
         a.legend(fontsize=6.5)
     _stamp(fig, doc)
     _save(fig, path)

@@ -580,7 +580,11 @@ def first_fold(case: Case) -> dict[str, Any]:
     td_i = summ["folds"]["touchdown_particles"]
     folds_list = summ["folds"].get("list", [])
     traj = case.trajectory()
-    out: dict[str, Any] = {"closed": bool(td_i), "l_c": l_c}
+    num = summ["parameters"]["numerics"]
+    dt = float(summ["stats"]["dt"])
+    out: dict[str, Any] = {"closed": bool(td_i), "l_c": l_c,
+                           "damping_rate": num["numerical_damping_rate"]
+                           or num["numerical_damping"] / dt}
     times = traj.time
     frames = list(traj.frames())
     t_close = float(td_t[0]) if td_i else math.inf
@@ -992,7 +996,10 @@ def geometry_data(ctx: Context) -> tuple[list[dict[str, Any]], list[dict[str, An
             ds["dt_factor"], ds["frames_per_lc"]), [{}])[0]))
     if "phase-diagram" in s["sources"]:
         pd = ctx.for_study("phase-diagram")
-        cases += [("phase-diagram", c) for c in phase_cases_done(pd)]
+        done = phase_cases_done(pd)
+        for c in done:
+            ctx.ids.setdefault(c.row["id"], "skipped")
+        cases += [("phase-diagram", c) for c in done]
     pts, fold_pts = [], []
     seen = set()
     for src, c in cases:
@@ -1037,13 +1044,30 @@ def fit_geometry(points: list[dict[str, Any]], fold_points: list[dict[str, Any]]
     fc = np.array([p["contact_length_lc"] for p in fold_points], dtype=float)
     fm = [p["morphology"] for p in fold_points]
     crit_folds = fits.critical_fold_length(flf, fc, fm, line_contact_lc=line_contact_lc)
-    primary = crit_folds["contact_extrapolation"] or crit["contact_extrapolation"] \
-        or crit["class_boundary"]
+    # the paper marks l_fc on Fig. 7(a) where h_f leaves its plateau ("below l_fc, h_f starts
+    # decreasing and the morphology changes"): the primary value; the contact-length and
+    # class-boundary measures are kept beside it
+    primary = crit["height_intersection"] or crit_folds["contact_extrapolation"] \
+        or crit["contact_extrapolation"] or crit["class_boundary"]
     return {"m": eq14["slope"], "n": eq14["intercept"], "p": eq15["slope"], "q": eq15["intercept"],
             "eq14_fit": eq14, "eq15_fit": eq15, "height_plateau_lc": plateau,
             "height_plateau_std_lc": float(h[line].std(ddof=1)) if line.sum() > 1 else None,
             "critical_fold_length_lc": primary, "critical": {"steady_points": crit,
                                                              "folds": crit_folds}}
+
+
+def line_differences(g: dict[str, Any]) -> dict[str, Any]:
+    """How far our Eq. 14/15 lines are from the paper's over the range they describe."""
+    out: dict[str, Any] = {"eq14_max_rel": None, "eq15_max_rel": None, "eq15_range": [1, None]}
+    if g.get("m") is not None:
+        x = np.linspace(1.0, g.get("critical_fold_length_lc") or paper.CRITICAL_FOLD_LENGTH_LC, 50)
+        out["eq14_max_rel"] = float(np.max(np.abs((g["m"] * x + g["n"]) / paper.eq14(x) - 1)))
+    if g.get("p") is not None:
+        hi = g["eq15_fit"].get("x_max") or 10.0
+        x = np.linspace(1.0, hi, 50)
+        out["eq15_max_rel"] = float(np.max(np.abs((g["p"] * x + g["q"]) / paper.eq15(x) - 1)))
+        out["eq15_range"] = [1.0, hi]
+    return out
 
 
 def run_geometry(ctx: Context) -> dict[str, Any]:
@@ -1057,23 +1081,48 @@ def run_geometry(ctx: Context) -> dict[str, Any]:
         return compare(what, v, t, target=f"{100 * tol:g} %",
                        passed=None if v is None else abs(v / t - 1) < tol)
 
-    comparison = [pc(g["m"], paper.M, "m (Eq. 14, point-contact h_f slope)"),
-                  pc(g["n"], paper.N, "n (Eq. 14 intercept)"),
-                  pc(g["p"], paper.P, "p (Eq. 15, w_f slope)"),
-                  pc(g["q"], paper.Q, "q (Eq. 15 intercept)"),
-                  pc(g["critical_fold_length_lc"], paper.CRITICAL_FOLD_LENGTH_LC,
-                     "l_fc / l_c (contact length of line folds extrapolated to 0)"),
-                  compare("h_f plateau above l_fc", g["height_plateau_lc"],
-                          paper.HEIGHT_PLATEAU_LC, "paper: ~0.9 l_c")]
-    for name, v in (("class boundary (steady points)",
+    lines = line_differences(g)
+    e14, e15 = g["eq14_fit"], g["eq15_fit"]
+
+    def se(f, k):
+        v = f.get(k + "_se")
+        return f"{v:.3g}" if v is not None else "-"
+
+    comparison = [
+        pc(g["m"], paper.M, "m (Eq. 14, point-contact h_f slope)"),
+        pc(g["n"], paper.N, "n (Eq. 14 intercept)"),
+        pc(g["p"], paper.P, "p (Eq. 15, w_f slope)"),
+        pc(g["q"], paper.Q, "q (Eq. 15 intercept)"),
+        pc(g["critical_fold_length_lc"], paper.CRITICAL_FOLD_LENGTH_LC,
+           "l_fc / l_c (where the Eq. 14 line meets the line-contact h_f plateau)"),
+        compare("h_f plateau above l_fc", g["height_plateau_lc"], paper.HEIGHT_PLATEAU_LC,
+                "paper: ~0.9 l_c"),
+    ]
+    comparison[0]["note"] = (f"fit over {e14['n']} point-contact runs, l_f = {e14['x_min']:.2g}-"
+                             f"{e14['x_max']:.2g} l_c, SE {se(e14, 'slope')}; the paper's own line "
+                             f"through its l_fc = 4.65 and ~0.9 plateau with n = 0.05 has m = "
+                             f"{(paper.HEIGHT_PLATEAU_LC - paper.N) / paper.CRITICAL_FOLD_LENGTH_LC:.3f}")
+    comparison[1]["note"] = (f"SE {se(e14, 'intercept')}; the two h_f lines differ by at most "
+                             f"{100 * lines['eq14_max_rel']:.1f} % over l_f = 1 l_c .. l_fc")
+    comparison[2]["note"] = (f"fit over {e15['n']} runs, l_f = {e15['x_min']:.2g}-{e15['x_max']:.2g}"
+                             f" l_c, SE {se(e15, 'slope')}")
+    comparison[3]["note"] = (f"SE {se(e15, 'intercept')}; the two w_f lines differ by at most "
+                             f"{100 * lines['eq15_max_rel']:.1f} % over l_f = 1 .. "
+                             f"{lines['eq15_range'][1]:.3g} l_c")
+    for name, v in (("contact length of line folds extrapolated to 0 (every fold)",
+                     g["critical"]["folds"]["contact_extrapolation"]),
+                    ("contact length extrapolated to 0 (steady points)",
+                     g["critical"]["steady_points"]["contact_extrapolation"]),
+                    ("class boundary (steady points)",
                      g["critical"]["steady_points"]["class_boundary"]),
-                    ("class boundary (folds)", g["critical"]["folds"]["class_boundary"]),
-                    ("Eq. 14 line meets the plateau", g["critical"]["steady_points"]
-                     ["height_intersection"])):
+                    ("class boundary (folds)", g["critical"]["folds"]["class_boundary"])):
         comparison.append(compare(f"l_fc / l_c variant: {name}", v,
                                   paper.CRITICAL_FOLD_LENGTH_LC))
     return {**{k: g[k] for k in ("m", "n", "p", "q", "critical_fold_length_lc",
                                  "height_plateau_lc", "height_plateau_std_lc")},
+            "critical_fold_length_definition": "where the point-contact fit h_f = m l_f + n "
+            "meets the mean h_f of the line-contact runs (Fig. 7a: h_f leaves its plateau)",
+            "line_differences": lines,
             "fits": {"eq14": g["eq14_fit"], "eq15": g["eq15_fit"]}, "critical": g["critical"],
             "points": pts, "fold_points": fold_pts,
             "paper": {"m": paper.M, "n": paper.N, "p": paper.P, "q": paper.Q,
@@ -1261,29 +1310,59 @@ def run_convergence(ctx: Context) -> dict[str, Any]:
     results = {}
     comparison = []
     ok_all = True
+    keys = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
     for name, cases in out_cases.items():
-        vals = {var: _steady_numbers(c) for var, c in cases.items()}
+        vals = {var: _fold_stats(c, s["skip_folds"]) for var, c in cases.items()}
         base = vals["base"]
         changes = {}
         for var in ("a0/2", "dt/2"):
-            changes[var] = {k: rel(vals[var][k], base[k]) for k in
-                            ("fold_length_lc", "fold_width_lc", "fold_height_lc")}
+            changes[var] = {k: rel(vals[var][k], base[k]) for k in keys}
+            changes[var]["in_standard_errors"] = {
+                k: _in_se(vals[var], base, k) for k in keys}
             changes[var]["morphology_same"] = vals[var]["morphology"] == base["morphology"]
-        passed = all(v is not None and abs(v) < s["tolerance"] for ch in changes.values()
-                     for k, v in ch.items() if k != "morphology_same")
+        passed = all(ch[k] is not None and abs(ch[k]) < s["tolerance"]
+                     for ch in changes.values() for k in keys)
         ok_all &= passed
         results[name] = {"settings": s["cases"][name], "values": vals, "changes": changes,
                          "pass": passed,
                          "numerics": {var: c.numerics() for var, c in cases.items()},
                          "cases": {var: c.compact() for var, c in cases.items()}}
         for var, ch in changes.items():
-            for k in ("fold_length_lc", "fold_width_lc", "fold_height_lc"):
+            for k in keys:
                 v = ch[k]
-                comparison.append(compare(f"{name}: {var} change of {k}", v, None,
-                                          target=f"< {100 * s['tolerance']:g} %",
-                                          passed=None if v is None else abs(v) < s["tolerance"]))
+                z = ch["in_standard_errors"][k]
+                comparison.append(compare(
+                    f"{name}: {var} change of {k}", v, None,
+                    f"{'-' if z is None else f'{z:+.1f}'} standard errors of the difference; base "
+                    f"{base[k]:.4g} over {base['n']} folds", target=f"< {100 * s['tolerance']:g} %",
+                    passed=None if v is None else abs(v) < s["tolerance"]))
     return {"cases": results, "pass": ok_all, "tolerance": s["tolerance"],
             "comparison": comparison}
+
+
+def _fold_stats(case: Case, skip: int) -> dict[str, Any]:
+    """Mean, standard deviation and standard error of l_f, w_f, h_f over every complete fold
+    with index >= skip (the same folds for every variant: no steady-state selection)."""
+    fs = case.folds(skip=skip)
+    out: dict[str, Any] = {"n": len(fs), "skip": skip}
+    for k in ("fold_length_lc", "fold_width_lc", "fold_height_lc", "contact_length_lc"):
+        v = np.array([f[k] for f in fs], dtype=float)
+        out[k] = float(v.mean()) if len(v) else None
+        sd = float(v.std(ddof=1)) if len(v) > 1 else None
+        out[k.replace("_lc", "_std_lc")] = sd
+        out[k.replace("_lc", "_se_lc")] = sd / math.sqrt(len(v)) if sd is not None else None
+    c = Counter(f["morphology"] for f in fs)
+    out["morphology"] = c.most_common(1)[0][0] if c else None
+    out["morphology_counts"] = dict(c)
+    return out
+
+
+def _in_se(a: dict[str, Any], b: dict[str, Any], k: str) -> float | None:
+    sk = k.replace("_lc", "_se_lc")
+    try:
+        return (a[k] - b[k]) / math.sqrt(a[sk] ** 2 + b[sk] ** 2)
+    except (TypeError, ZeroDivisionError):
+        return None
 
 
 def _dt_of(run: dict[str, Any]) -> float:
@@ -1331,7 +1410,7 @@ _register(Study(
                   "lambda = 0.001/step, reference method, k_c = 10 k_a (drag 1.7e3/s)": {
                       "numerics.method": "reference", "numerics.numerical_damping": 0.001,
                       "numerics.contact_stiffness_factor": 10.0},
-                  "lambda = 0.001/step at the fast method's dt (drag ~6/s)": {
+                  "lambda = 0.001/step with the fast method (drag lambda/dt = 50/s)": {
                       "numerics.numerical_damping": 0.001},
                   "damping rate 5/s": {"numerics.numerical_damping_rate": 5.0},
                   "damping rate 100/s": {"numerics.numerical_damping_rate": 100.0},
@@ -1397,12 +1476,12 @@ _register(Study(
 _register(Study(
     "convergence", "Halving a0 and dt: the dynamic case and a point-contact case", "-",
     defaults={"method": "auto", "contact_stiffness_factor": 1000.0, "height_lc": paper.HEIGHT_LC,
-              "tolerance": 0.02, "fold_definition": "alternating",
+              "tolerance": 0.02, "fold_definition": "alternating", "skip_folds": 3,
               "cases": {"dynamic": {"froude": 0.5, "viscosity_ratio": 2.0, "spacing_lc": 0.1,
                                     "fed_length_lc": 150.0, "frames_per_lc": 12.0},
                         "point": {"froude": 1.5, "viscosity_ratio": 2.0, "spacing_lc": 0.1,
-                                  "fed_length_lc": 60.0, "frames_per_lc": 20.0}}},
-    quick={"contact_stiffness_factor": 10.0,
+                                  "fed_length_lc": 120.0, "frames_per_lc": 20.0}}},
+    quick={"contact_stiffness_factor": 10.0, "skip_folds": 1,
            "cases": {"point": {"froude": 1.4, "viscosity_ratio": 2.0, "spacing_lc": 0.13,
                                "fed_length_lc": 12.0, "frames_per_lc": 10.0}}},
     run=run_convergence, plot=lambda r, p: _plots().plot_convergence(r, p)))
