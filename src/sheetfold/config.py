@@ -47,6 +47,10 @@ KEYS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "contact_damping_ratio": ("-", 1.0, "normal contact damping ratio (paper: 0)"),
         "perturbation": ("rad", 1e-3, "initial angle of the sheet at the ground; sign = side"),
         "ramp_length_lc": ("-", 1.0, "start = ramp: fed length of the speed ramp / l_c"),
+        "sleeping": ("-", False, "freeze sheet at rest behind the active fold (docs/methods.md)"),
+        "sleep_speed_ratio": ("-", 1e-9, "sleeping: stuck (at rest) below this speed / V0"),
+        "sleep_margin_lc": ("-", 1.0, "sleeping: resting sheet kept awake next to the moving "
+                            "part / l_c"),
         **{name: ("-", default, f"one of {', '.join(choices)} (paper: {paper})")
            for name, (choices, paper, default) in OPTION_CHOICES.items()},
     },

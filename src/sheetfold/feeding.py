@@ -102,4 +102,9 @@ def initial_state(problem: Problem) -> tuple[st.State, np.ndarray]:
     p[st.P_FEED_HELD] = held
     # a touchdown starts a new contact region at least l_c / 4 of sheet beyond the last one
     p[st.P_TOUCH_GAP] = max(2, int(0.25 * d.gravitobending_length / a0))
+    if num.sleeping:
+        p[st.P_SLEEP_SPEED] = num.sleep_speed_ratio * feed.speed
+        p[st.P_SLEEP_MARGIN] = max(2, round(num.sleep_margin_lc * d.gravitobending_length / a0))
+        # re-placed ten times per inserted particle: the resting sheet changes on that scale
+        p[st.P_SLEEP_EVERY] = max(1, int(a0 / (10.0 * feed.speed) / problem.dt))
     return state, p

@@ -193,6 +193,10 @@ class Numerics:
     contact_stiffness_factor: float = 1000.0  #: k_c / k_a
     friction: float = 1.0  #: mu_f
     options: Options = field(default_factory=Options)
+    #: freeze sheet at rest far behind the active fold (integrators/sleeping.py)
+    sleeping: bool = False
+    sleep_speed_ratio: float = 1e-9  #: at rest (stuck): speed below this x V0
+    sleep_margin_lc: float = 1.0  #: resting sheet kept awake next to the moving part / l_c
 
     def __post_init__(self) -> None:
         from .integrators import METHODS  # late import: integrators import params
@@ -217,6 +221,12 @@ class Numerics:
         object.__setattr__(self, "friction", _non_negative("numerics.friction", self.friction))
         if not isinstance(self.options, Options):
             raise ParameterError("numerics.options", self.options, "an Options object")
+        if not isinstance(self.sleeping, bool):
+            raise ParameterError("numerics.sleeping", self.sleeping, "true or false")
+        object.__setattr__(self, "sleep_speed_ratio",
+                           _positive("numerics.sleep_speed_ratio", self.sleep_speed_ratio))
+        object.__setattr__(self, "sleep_margin_lc",
+                           _positive("numerics.sleep_margin_lc", self.sleep_margin_lc))
 
 
 @dataclass(frozen=True)

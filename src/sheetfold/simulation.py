@@ -115,12 +115,14 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
             start = _time.perf_counter()
             target = min(clock.total, clock.frames_written * clock.per_frame)
             while int(s.counts[st.C_STEPS]) < target:
-                steps0, n0 = int(s.counts[st.C_STEPS]), s.n
+                steps0, n0 = int(s.counts[st.C_STEPS]), s.n - int(s.counts[st.C_ASLEEP])
                 if method.advance(s, p, target - steps0) == st.FULL:
                     s = s.grown(2 * len(s.pos))
                 elif int(s.counts[st.C_STEPS]) == steps0:
                     raise RuntimeError(f"method {method.name!r} made no progress")
-                clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + s.n)
+                # particles the kernel moved (asleep ones cost nothing)
+                awake = s.n - int(s.counts[st.C_ASLEEP])
+                clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + awake)
             clock.wall += _time.perf_counter() - start
             e = energy.budget(s, p, stored0)
             msg = _check(s, p, e, stored0)
@@ -158,6 +160,7 @@ def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
         "dt": float(p[st.P_DT]),
         "n_particles": s.n,
         "particles_inserted": int(s.counts[st.C_INSERTED]),
+        "particles_asleep": int(s.counts[st.C_ASLEEP]),
         "fed_length": float(s.acc[st.A_FED]),
         "max_bending_angle_deg": math.degrees(float(s.acc[st.A_MAX_ANGLE])),
     }

@@ -30,13 +30,15 @@ FED = np.uint8(8)  # held by the feed (moves with it, released when pushed below
 # -- p: constant parameters ----------------------------------------------------------------
 (P_A0, P_KA, P_CA, P_KB, P_CB, P_KC, P_CN, P_MU_F, P_MASS, P_G, P_DT, P_LAMBDA,
  P_FRICTION_MODEL, P_BENDING_PAPER, P_GROUND, P_FEED, P_FEED_X, P_FEED_Y, P_V0,
- P_RAMP_TIME, P_INSERT_MATCHED, P_FEED_HELD, P_TOUCH_GAP, P_GX) = range(24)
-P_SIZE = 24  # P_G: downward gravity (-y), P_GX: gravity along +x (tilted ground, tests)
+ P_RAMP_TIME, P_INSERT_MATCHED, P_FEED_HELD, P_TOUCH_GAP, P_GX, P_SLEEP_SPEED,
+ P_SLEEP_MARGIN, P_SLEEP_EVERY) = range(27)
+P_SIZE = 27  # P_G: downward gravity (-y), P_GX: gravity along +x (tilted ground, tests)
+# P_SLEEP_*: sleeping (integrators/sleeping.py); P_SLEEP_SPEED = 0 turns it off
 
 # -- acc: running floating-point state ---------------------------------------------------------
 (A_TIME, A_FED, A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
- A_W_BOUNDARY, A_E_INSERTED, A_MAX_ANGLE) = range(10)
-ACC_SIZE = 10
+ A_W_BOUNDARY, A_E_INSERTED, A_MAX_ANGLE, A_D_SLEEPING) = range(11)
+ACC_SIZE = 11
 
 #: Ledger entries (name -> acc slot) written to the trajectory and the summary.
 LEDGER = {
@@ -45,13 +47,14 @@ LEDGER = {
     "dissipated_contact_damping": A_D_CONTACT,
     "dissipated_friction": A_D_FRICTION,
     "dissipated_numerical_damping": A_D_NUMERICAL,
+    "dissipated_sleeping": A_D_SLEEPING,  # kinetic energy of the particles put to sleep
     "work_boundary": A_W_BOUNDARY,
     "energy_inserted": A_E_INSERTED,
 }
 
 # -- counts ----------------------------------------------------------------------------
-C_N, C_STEPS, C_INSERTED, C_TOUCHDOWNS, C_TOP_LANDED = range(5)
-COUNT_SIZE = 5
+C_N, C_STEPS, C_INSERTED, C_TOUCHDOWNS, C_TOP_LANDED, C_ASLEEP = range(6)
+COUNT_SIZE = 6  # C_ASLEEP: particles 0 .. C_ASLEEP-1 are asleep (frozen)
 
 WORK_ROWS = 8
 
@@ -113,7 +116,7 @@ class State(NamedTuple):
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> "State":
         s = cls.allocate(a["pos"], a["vel"], a["flags"], int(a["capacity"]), len(a["events"]))
-        s.acc[:] = a["acc"]
-        s.counts[:] = a["counts"]
+        s.acc[:len(a["acc"])] = a["acc"]  # older checkpoints: no sleeping slots
+        s.counts[:len(a["counts"])] = a["counts"]
         s.events[:] = a["events"]
         return s

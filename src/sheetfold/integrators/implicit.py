@@ -60,6 +60,7 @@ from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUME
                      C_TOUCHDOWNS, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_CA, P_CN, P_DT,
                      P_BENDING_PAPER, P_CB, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND,
                      P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
+from . import sleeping
 from .semi_implicit import _insert_if_due, move_feed
 
 
@@ -107,8 +108,9 @@ N_BENDING_ROWS = 5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bending(pos, vel, n, p, bw):
-    """Bending elements from the current state (`axial.segment` geometry, `bending.element`).
+def _bending(pos, vel, n, p, bw, awake):
+    """Bending elements from the current state (`axial.segment` geometry, `bending.element`);
+    only those acting on particles ``awake ..`` (the others are asleep).
 
     Leaves element j's shear on its lower and upper arm in rows _B_LOW, _B_HIGH (zero at
     the ends); particle i's bending force is then res_i - res_{i-1} with
@@ -119,7 +121,7 @@ def _bending(pos, vel, n, p, bw):
     inv_a0 = 1.0 / a0
     k_b, c_b = p[P_KB], p[P_CB]
     paper_form = p[P_BENDING_PAPER] > 0.0
-    for j in range(n - 1):
+    for j in range(max(awake - 2, 0), n - 1):
         ex, ey, inv, _, _ = axial.segment(pos, vel, j, a0, 0.0, 0.0)
         bw[_B_EX, j] = ex
         bw[_B_EY, j] = ey
@@ -130,7 +132,7 @@ def _bending(pos, vel, n, p, bw):
     bw[_B_HIGH, n - 1] = 0.0
     d_bend = 0.0
     max_angle = 0.0
-    for j in range(1, n - 1):
+    for j in range(max(awake - 1, 1), n - 1):
         s1, s2, pw, ang = bending.element(vel, j, bw[_B_EX, j - 1], bw[_B_EY, j - 1],
                                           bw[_B_INV, j - 1], bw[_B_EX, j], bw[_B_EY, j],
                                           bw[_B_INV, j], inv_a0, k_b, c_b, paper_form)
@@ -142,22 +144,24 @@ def _bending(pos, vel, n, p, bw):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _kick(s, bw, scr, n, dt, m, second):
+def _bending_resultant(bw, i, n):
+    """The bending force segment i exerts on particle i (minus that on particle i+1)."""
+    if i < 0 or i >= n - 1:
+        return 0.0, 0.0
+    shear = bw[_B_LOW, i + 1] - bw[_B_HIGH, i]
+    return shear * bw[_B_EY, i], -shear * bw[_B_EX, i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _kick(s, bw, scr, n, dt, m, second, awake):
     """Bending kick v += f dt B / m; f = theta (first kick) or 1 - theta (second).
 
     Held components keep their velocity; returns the constraint forces' work on them.
     """
     w_bound = 0.0
-    prev_x = 0.0
-    prev_y = 0.0
-    for i in range(n):
-        if i < n - 1:
-            shear = bw[_B_LOW, i + 1] - bw[_B_HIGH, i]
-            rx = shear * bw[_B_EY, i]
-            ry = -shear * bw[_B_EX, i]
-        else:
-            rx = 0.0
-            ry = 0.0
+    prev_x, prev_y = _bending_resultant(bw, awake - 1, n)
+    for i in range(awake, n):
+        rx, ry = _bending_resultant(bw, i, n)
         bx = rx - prev_x
         by = ry - prev_y
         prev_x = rx
@@ -181,13 +185,40 @@ def _kick(s, bw, scr, n, dt, m, second):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _build(s, scr, n, p, dt, alpha, lam):
-    """The implicit stage's block-tridiagonal system (without the contact terms).
+def _hold(scr, i, n, x, y):
+    """Make component x and/or y of particle i an identity row and column (w = 0)."""
+    if x:
+        scr[i, _SXX] = 1.0
+        scr[i, _SXY] = 0.0
+        scr[i, _BX] = 0.0
+        if i > 0:  # column x of S_{i-1, i}
+            scr[i - 1, _UXX] = 0.0
+            scr[i - 1, _UYX] = 0.0
+        if i < n - 1:  # row x of S_{i, i+1}
+            scr[i, _UXX] = 0.0
+            scr[i, _UXY] = 0.0
+    if y:
+        scr[i, _SYY] = 1.0
+        scr[i, _SXY] = 0.0
+        scr[i, _BY] = 0.0
+        if i > 0:
+            scr[i - 1, _UXY] = 0.0
+            scr[i - 1, _UYY] = 0.0
+        if i < n - 1:
+            scr[i, _UYX] = 0.0
+            scr[i, _UYY] = 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _build(s, scr, awake, n, p, dt, alpha, lam):
+    """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
 
     Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
     - lambda m v1_i, with G_j = dt (dt alpha K_j + C_j) at the predictor; held components
-    become identity rows and columns.
+    become identity rows and columns, and so does row lo when it is the last sleeping
+    particle (lo = awake - 1), the fixed end of the awake part.
     """
+    lo = max(awake - 1, 0)
     a0 = p[P_A0]
     k_a = p[P_KA]
     c_a = p[P_CA]
@@ -196,7 +227,7 @@ def _build(s, scr, n, p, dt, alpha, lam):
     gy = -dt * m * p[P_G]
     pos = s.pos
     vel = s.vel
-    for i in range(n):
+    for i in range(lo, n):
         scr[i, _PX] = pos[i, 0] + alpha * dt * vel[i, 0]
         scr[i, _PY] = pos[i, 1] + alpha * dt * vel[i, 1]
         scr[i, _YE] = pos[i, 1] + dt * vel[i, 1]
@@ -207,7 +238,7 @@ def _build(s, scr, n, p, dt, alpha, lam):
         scr[i, _BX] = gx - lam * m * vel[i, 0]
         scr[i, _BY] = gy - lam * m * vel[i, 1]
     pe = scr[:, _PX:_PY + 1]
-    for j in range(n - 1):
+    for j in range(lo, n - 1):
         ex, ey, inv, tension, _ = axial.segment(pe, vel, j, a0, k_a, c_a)
         length = 1.0 / inv
         ts = k_a * (length - a0)
@@ -255,33 +286,18 @@ def _build(s, scr, n, p, dt, alpha, lam):
         scr[j + 1, _BX] -= fx
         scr[j + 1, _BY] -= fy
     # held components: w = 0 (identity row and column)
-    for i in range(n):
+    for i in range(lo, n):
         fl = s.flags[i]
-        if fl & HELD_X:
-            scr[i, _SXX] = 1.0
-            scr[i, _SXY] = 0.0
-            scr[i, _BX] = 0.0
-            if i > 0:  # column x of S_{i-1, i}
-                scr[i - 1, _UXX] = 0.0
-                scr[i - 1, _UYX] = 0.0
-            if i < n - 1:  # row x of S_{i, i+1}
-                scr[i, _UXX] = 0.0
-                scr[i, _UXY] = 0.0
-        if fl & HELD_Y:
-            scr[i, _SYY] = 1.0
-            scr[i, _SXY] = 0.0
-            scr[i, _BY] = 0.0
-            if i > 0:
-                scr[i - 1, _UXY] = 0.0
-                scr[i - 1, _UYY] = 0.0
-            if i < n - 1:
-                scr[i, _UYX] = 0.0
-                scr[i, _UYY] = 0.0
+        if fl & (HELD_X | HELD_Y):
+            _hold(scr, i, n, fl & HELD_X, fl & HELD_Y)
+    if awake > 0:
+        _hold(scr, lo, n, True, True)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _solve(scr, i0, n, dt, k_c, c_n, vel):
-    """Block Thomas: eliminate rows i0..n-1 (rows before i0 are kept), back-substitute all.
+def _solve(scr, lo, i0, n, dt, k_c, c_n, vel):
+    """Block Thomas on rows lo..n-1: eliminate rows i0..n-1 (rows before i0 are kept),
+    back-substitute all.
 
     Active contacts (scratch _CS == 1) add dt (dt k_c + c_n) and their force at the
     predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
@@ -296,7 +312,7 @@ def _solve(scr, i0, n, dt, k_c, c_n, vel):
         if scr[i, _CS] == 1.0:
             dyy += contact_diag
             ry += dt * (-k_c * scr[i, _YE] - c_n * vel[i, 1])
-        if i > 0:
+        if i > lo:
             j = i - 1
             a = scr[j, _DA]
             b = scr[j, _DB]
@@ -325,7 +341,7 @@ def _solve(scr, i0, n, dt, k_c, c_n, vel):
         scr[i, _RY] = ry
     wx = 0.0
     wy = 0.0
-    for i in range(n - 1, -1, -1):
+    for i in range(n - 1, lo - 1, -1):
         rx = scr[i, _RX]
         ry = scr[i, _RY]
         if i < n - 1:
@@ -351,10 +367,10 @@ def _contact_force(y_end, vy_end, k_c, c_n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _contact_changes(s, scr, n, dt, k_c, c_n):
+def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
     """Update the active set from the last solve; returns the first changed row (n: none)."""
     first = n
-    for i in range(n):
+    for i in range(awake, n):
         cs = scr[i, _CS]
         if cs == 2.0 or (s.flags[i] & HELD_Y):
             continue
@@ -406,8 +422,10 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
         v_feed = 0.0
         if feeding:
             v_feed = move_feed(s, p, t, dt)
+        awake = sleeping.first_awake(s, p)
+        lo = max(awake - 1, 0)  # the awake part and its fixed end (the last sleeping one)
         # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
-        for i in range(n):
+        for i in range(lo, n):
             th = 0.5 if midpoint else 1.0
             kp = 0.5 if split else 1.0
             if split and ground and not (s.flags[i] & HELD_Y):
@@ -418,21 +436,22 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
             scr[i, _TH] = th
             scr[i, _KP] = kp
         # 1. bending kick at (x, v)
-        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw)
-        w_bound = _kick(s, bw, scr, n, dt, m, False)
+        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake)
+        w_bound = _kick(s, bw, scr, n, dt, m, False, awake)
         # 2. implicit stage: one Newton step about the predictor; contact active set
-        _build(s, scr, n, p, dt, alpha, lam)
-        for i in range(n):
+        _build(s, scr, awake, n, p, dt, alpha, lam)
+        scr[lo, _CS] = 0.0  # the fixed end, if asleep, has no contact unknown
+        for i in range(awake, n):
             active = 0.0
             if ground and not (s.flags[i] & HELD_Y) and scr[i, _YE] < 0.0:
                 active = 1.0
             scr[i, _CS] = active
-        i0 = 0
+        i0 = lo
         for it in range(MAX_CONTACT_PASSES):
-            _solve(scr, i0, n, dt, k_c, c_n, s.vel)
+            _solve(scr, lo, i0, n, dt, k_c, c_n, s.vel)
             if not ground or it == MAX_CONTACT_PASSES - 1:
                 break
-            i0 = _contact_changes(s, scr, n, dt, k_c, c_n)
+            i0 = _contact_changes(s, scr, awake, n, dt, k_c, c_n)
             if i0 == n:
                 break
         # 3.-4. friction, positions, ledger
@@ -450,7 +469,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
         pvby = 0.0
         pox = 0.0
         poy = 0.0
-        for i in range(n):
+        for i in range(lo, n):  # the fixed end (asleep) stays: w = 0, v = 0, no contact
             vx1 = s.vel[i, 0]
             vy1 = s.vel[i, 1]
             wx = scr[i, _WX]
@@ -528,7 +547,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
                     d_cont -= 0.5 * k_c * ny * ny
                 if oy < 0.0:
                     d_cont += 0.5 * k_c * oy * oy
-            if i > 0:
+            if i > lo:
                 # segment i-1: spring work + energy change, dashpot dissipation
                 err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
                 d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
@@ -548,8 +567,8 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
             poy = oy
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
-            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw)
-            w_bound += _kick(s, bw, scr, n, dt, m, True)
+            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake)
+            w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
             d_bend = 0.5 * (d_bend + d_bend2)
         s.acc[A_D_AXIAL] += d_axial
         s.acc[A_D_BENDING] += d_bend * dt

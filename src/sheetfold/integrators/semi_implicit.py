@@ -26,6 +26,7 @@ from numba import njit
 
 from ..forces import axial, bending, contact
 from ..params import DT_SAFETY, Derived
+from . import sleeping
 from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
                      A_E_INSERTED, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY,
                      C_INSERTED, C_N, C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, FED, FULL, HELD_X,
@@ -166,13 +167,14 @@ W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_LOW, W_SHEAR_HIGH, W_RES_X, W_RES_Y = ra
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _resultants(pos, vel, n, p, w):
+def _resultants(pos, vel, n, p, w, awake=0):
     """Each segment's resultant internal force (tension along it, shear across it).
 
     ``w[W_RES_*, j]`` is the force segment j exerts on particle j; it exerts minus that on
     particle j+1, so particle i's internal force is ``res[i] - res[i-1]``.  Three loops
     with independent iterations (segments, bending elements, resultants) over contiguous
     rows: no store-to-load chain between iterations, and the compiler vectorises them.
+    Only what acts on particles ``awake ..`` is evaluated (the others are asleep).
     Returns (axial damping power, bending damping power, largest |theta|).
     """
     a0 = p[P_A0]
@@ -182,7 +184,7 @@ def _resultants(pos, vel, n, p, w):
     d_axial = 0.0
     d_bend = 0.0
     max_angle = 0.0
-    for j in range(n - 1):
+    for j in range(max(awake - 2, 0), n - 1):
         ex, ey, inv, tension, pw = axial.segment(pos, vel, j, a0, k_a, c_a)
         w[W_EX, j] = ex
         w[W_EY, j] = ey
@@ -194,7 +196,7 @@ def _resultants(pos, vel, n, p, w):
     w[W_SHEAR_HIGH, 0] = 0.0
     w[W_SHEAR_LOW, n - 1] = 0.0
     w[W_SHEAR_HIGH, n - 1] = 0.0
-    for j in range(1, n - 1):
+    for j in range(max(awake - 1, 1), n - 1):
         s1, s2, pw, angle = bending.element(vel, j, w[W_EX, j - 1], w[W_EY, j - 1],
                                             w[W_INV_L, j - 1], w[W_EX, j], w[W_EY, j],
                                             w[W_INV_L, j], inv_a0, k_b, c_b, paper_form)
@@ -202,7 +204,7 @@ def _resultants(pos, vel, n, p, w):
         w[W_SHEAR_HIGH, j] = s2
         d_bend += pw
         max_angle = max(max_angle, angle)
-    for j in range(n - 1):
+    for j in range(max(awake - 1, 0), n - 1):
         # segment j: element j+1 pushes its lower end (s1), element j its upper end (s2)
         shear = w[W_SHEAR_LOW, j + 1] - w[W_SHEAR_HIGH, j]
         w[W_RES_X, j] = w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j]
@@ -255,14 +257,15 @@ def advance(s, p, nsteps):
         if feeding and n + 1 >= s.pos.shape[0]:
             return FULL
         v_feed = move_feed(s, p, t, dt) if feeding else 0.0
-        d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w)
+        awake = sleeping.first_awake(s, p)
+        d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w, awake)
         d_num = 0.0
         d_fric = 0.0
         d_cont = 0.0
         w_bound = 0.0
-        prev_x = 0.0
-        prev_y = 0.0
-        for i in range(n):
+        prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
+        prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
+        for i in range(awake, n):
             if i < n - 1:
                 rx = w[W_RES_X, i]
                 ry = w[W_RES_Y, i]

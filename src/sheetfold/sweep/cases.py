@@ -67,8 +67,22 @@ def canonical(obj: Any) -> str:
 
 def case_id(problem: Problem, version: str = __version__) -> str:
     """sha256 of the resolved configuration and the package version, 16 hex digits."""
-    text = canonical({"sheetfold_version": version, "problem": problem.as_dict()})
+    text = canonical({"sheetfold_version": version, "problem": identity(problem)})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
+
+
+#: numerics settings that have no effect while sleeping is off
+_SLEEP_KEYS = ("sleeping", "sleep_speed_ratio", "sleep_margin_lc")
+
+
+def identity(problem: Problem) -> dict[str, Any]:
+    """What a case's id is made of: the resolved problem, less settings without effect
+    (sleeping's, while it is off), so finished cases keep their ids when such a setting
+    is added to the package."""
+    d = problem.as_dict()
+    if not problem.numerics.sleeping:
+        d["numerics"] = {k: v for k, v in d["numerics"].items() if k not in _SLEEP_KEYS}
+    return d
 
 
 def invalid_id(run: dict[str, Any], version: str = __version__) -> str:

@@ -1,0 +1,98 @@
+"""Sleeping: the sheet of finished folds is frozen behind a stretch stuck on the ground.
+
+The fed sheet is laid oldest-first: particle 0 landed first, the feed holds the last
+ones.  Particles ``0 .. a-1`` (``a = counts[C_ASLEEP]``) are asleep: the integrators do
+not move them and skip their elements, so a long run costs what its active part costs.
+Particle ``a - 1`` acts on the first awake one as a fixed end.
+
+Why this leaves the awake sheet's motion unchanged: a particle's force depends on its
+neighbours up to two away (bending elements span three particles).  If particles
+``a-2, a-1`` lie stuck on the ground (static friction holds them, their velocity is zero
+to round-off), the awake sheet sees the same fixed end whether the sheet behind them is
+integrated or not.  So the boundary is placed inside a *run* of ``margin`` particles at
+rest in contact with the ground (speed below ``sleep_speed``), with two of them asleep
+and the rest awake as the buffer that detects a disturbance.  Only folds whose
+measurement is over are frozen: the run must lie below the touchdown before last (the
+fold analysis samples a fold until the touchdown after the one that closes it).
+
+The sheet behind such a run need not be at rest: without air drag the old loops standing
+on the ground ring for a long time (their Kelvin-Voigt damping ratio is ~1e-5), which
+cannot reach the awake sheet through the stuck run.  Freezing stops that ringing; its
+kinetic energy goes to the ledger as ``dissipated_sleeping``, and the stored energy of
+the frozen sheet stays in the budget unchanged.
+
+The boundary is re-placed every ``P_SLEEP_EVERY`` steps.  If a buffer particle moves (the
+run was pushed), the sheet wakes down to the next stuck run below.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..state import (A_D_SLEEPING, C_ASLEEP, C_N, C_STEPS, C_TOUCHDOWNS, HELD_X, HELD_Y,
+                     P_MASS, P_SLEEP_EVERY, P_SLEEP_MARGIN, P_SLEEP_SPEED)
+
+#: particles of the run that are asleep (the fixed end and the one behind it)
+_ASLEEP_IN_RUN = 2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def first_awake(s, p):
+    """The first awake particle before a step; re-places the boundary when it is due."""
+    if p[P_SLEEP_SPEED] <= 0.0 or s.counts[C_STEPS] % int(p[P_SLEEP_EVERY]) != 0:
+        return s.counts[C_ASLEEP]
+    return update(s, p)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stuck(s, i, v2):
+    """Particle i lies on the ground at rest (and is not held)."""
+    if s.flags[i] & (HELD_X | HELD_Y) or s.pos[i, 1] >= 0.0:
+        return False
+    return s.vel[i, 0] * s.vel[i, 0] + s.vel[i, 1] * s.vel[i, 1] <= v2
+
+
+@njit(cache=True, error_model="numpy")
+def _run_below(s, top, bottom, run, v2):
+    """Start of the highest run of ``run`` stuck particles within ``bottom .. top``; -1 if
+    there is none."""
+    length = 0
+    for i in range(top, bottom - 1, -1):
+        if _stuck(s, i, v2):
+            length += 1
+            if length == run:
+                return i
+        else:
+            length = 0
+    return -1
+
+
+@njit(cache=True, error_model="numpy")
+def update(s, p):
+    """Re-place the sleep boundary now; returns the first awake particle."""
+    n = s.counts[C_N]
+    a = s.counts[C_ASLEEP]
+    run = max(int(p[P_SLEEP_MARGIN]), _ASLEEP_IN_RUN + 3)
+    v2 = p[P_SLEEP_SPEED] * p[P_SLEEP_SPEED]
+    if a > 0:
+        for i in range(a, min(a + run - _ASLEEP_IN_RUN, n)):
+            if not _stuck(s, i, v2):  # the buffer moved: wake to the next run below
+                start = _run_below(s, a - 1, 0, run, v2)
+                a = start + _ASLEEP_IN_RUN if start >= 0 else 0
+                s.counts[C_ASLEEP] = a
+                return a
+    k = min(s.counts[C_TOUCHDOWNS], s.events.shape[0])
+    if k < 2:
+        return a
+    behind = int(s.events[k - 2, 1]) - 1  # the last particle of the folds measured
+    start = _run_below(s, behind, a, run, v2)
+    new = start + _ASLEEP_IN_RUN
+    if start >= 0 and new > a:
+        half_m = 0.5 * p[P_MASS]
+        for i in range(a, new):
+            s.acc[A_D_SLEEPING] += half_m * (s.vel[i, 0] ** 2 + s.vel[i, 1] ** 2)
+            s.vel[i, 0] = 0.0
+            s.vel[i, 1] = 0.0
+        s.counts[C_ASLEEP] = new
+        a = new
+    return a

@@ -1,0 +1,118 @@
+"""Sleeping (integrators/sleeping.py): frozen sheet must not change the awake sheet's motion.
+
+Physics: behind a run of particles stuck on the ground (static friction, velocity zero to
+round-off) the awake sheet sees a fixed end whether the sheet behind is integrated or not,
+so with sleeping on and off the fold metrics and the awake particles' positions agree to
+round-off as long as the stuck run stays stuck.
+
+* ``fast``: 1e-6 relative on l_f, w_f, h_f and 1e-5 l_c on the awake positions, far above
+  the round-off growth over this run (measured ~1e-7 relative, ~3e-6 l_c) and far below any
+  physical change (a stuck run slipping by one a0 would move the fold by 0.1 l_c).
+* ``reference``: its explicit contact lets each touchdown's impact slide the whole landed
+  sheet by ~1e-7 m (measured on particle 0 with sleeping off, k_c = 10 k_a); a frozen
+  sheet does not slide, so the folds differ by ~1e-4 relative (measured).  Tolerance 1e-3:
+  ten times that, twenty times below the 2 % accuracy contract.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sheetfold import ParameterError, config, simulate
+from sheetfold import state as st
+from sheetfold.analysis.folds import summarise_run
+from sheetfold.integrators import sleeping
+from sheetfold.sweep import cases
+
+METRICS = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
+
+
+def _pair(method: str, extra: list[str]):
+    out = {}
+    for on in ("false", "true"):
+        problem = config.load("examples/dynamic.toml", [
+            "run.fed_length_lc=30", "run.frames=240", f'numerics.method="{method}"',
+            f"numerics.sleeping={on}", *extra])
+        out[on] = simulate(problem, analyse=summarise_run)
+    return out["false"], out["true"], problem
+
+
+@pytest.mark.parametrize("method,extra,rel", [
+    ("fast", [], 1e-6),
+    # the reference with a softer ground (k_c = 10 k_a) and coarser a0, so its dt is ~2 us
+    ("reference", ["numerics.contact_stiffness_factor=10", "numerics.spacing_lc=0.13"], 1e-3),
+])
+def test_sleeping_leaves_folds_unchanged(method, extra, rel):
+    off, on, problem = _pair(method, extra)
+    asleep = on.summary["stats"]["particles_asleep"]
+    # two folds are finished behind a stuck run: a part of the sheet sleeps
+    assert asleep > 0.1 * on.state.n
+    assert off.summary["stats"]["particles_asleep"] == 0
+    folds_off = off.summary["folds"]["list"]
+    folds_on = on.summary["folds"]["list"]
+    assert len(folds_off) == len(folds_on) >= 3
+    for a, b in zip(folds_off, folds_on):
+        for k in METRICS:
+            assert b[k] == pytest.approx(a[k], rel=rel), k
+        assert a["morphology"] == b["morphology"]
+    if method == "fast":
+        l_c = problem.derived.gravitobending_length
+        moved = np.abs(on.positions - off.positions).max(axis=1)
+        assert moved[asleep:].max() < 1e-5 * l_c
+    # the ledger stays closed: what sleeping removed is booked
+    e_on, e_off = on.summary["energy"], off.summary["energy"]
+    assert e_on["dissipated_sleeping"] >= 0.0
+    assert abs(e_on["residual"]) <= abs(e_off["residual"]) + 1e-3 * e_off["input_total"]
+
+
+def _resting_state(n: int = 60) -> tuple[st.State, np.ndarray]:
+    """A flat sheet lying at rest on the ground, two touchdowns logged beyond it."""
+    pos = np.column_stack([np.arange(n) * 0.004, np.full(n, -1e-12)])
+    s = st.State.allocate(pos, np.zeros((n, 2)), np.full(n, st.LANDED, dtype=np.uint8))
+    s.counts[st.C_TOUCHDOWNS] = 2
+    s.events[0] = (0.1, 40)
+    s.events[1] = (0.2, 55)
+    p = np.zeros(st.P_SIZE)
+    p[st.P_MASS] = 1e-3
+    p[st.P_SLEEP_SPEED] = 1e-4
+    p[st.P_SLEEP_MARGIN] = 10
+    p[st.P_SLEEP_EVERY] = 1
+    return s, p
+
+
+def test_boundary_inside_the_stuck_run_below_the_touchdown_before_last():
+    s, p = _resting_state()
+    s.vel[35:, 0] = 0.01  # moving from particle 35 on: the run is 25..34
+    s.vel[3, 1] = 5e-5  # below the rest speed: frozen, its kinetic energy booked
+    a = sleeping.update(s, p)
+    assert a == 25 + 2  # two particles of the run asleep, the rest awake as the buffer
+    assert s.vel[3, 1] == 0.0
+    assert s.acc[st.A_D_SLEEPING] == pytest.approx(0.5 * 1e-3 * 5e-5**2)
+    # never beyond the touchdown before last (particle 40), however much rests
+    s.vel[35:, 0] = 0.0
+    assert sleeping.update(s, p) == 39 - 10 + 1 + 2
+
+
+def test_disturbed_buffer_wakes_to_the_next_run_below():
+    s, p = _resting_state()
+    s.vel[35:, 0] = 0.01
+    a = sleeping.update(s, p)
+    s.pos[10, 1] = 1e-3  # a lifted particle splits the frozen sheet: runs 0..9 and 11..26
+    s.vel[a + 1, 0] = 0.01  # the buffer moves
+    woken = sleeping.update(s, p)
+    # the highest stuck run of 10 below the old boundary is 17..26: two of it stay asleep
+    assert woken == 17 + 2
+
+
+def test_options_validated_and_case_ids_kept_while_off():
+    with pytest.raises(ParameterError, match="numerics.sleeping"):
+        config.load(None, ['numerics.sleeping="yes"'])
+    with pytest.raises(ParameterError, match="numerics.sleep_margin_lc"):
+        config.load(None, ["numerics.sleep_margin_lc=0"])
+    off = config.load(None, [])
+    on = config.load(None, ["numerics.sleeping=true"])
+    assert "sleeping" not in cases.identity(off)["numerics"]
+    assert cases.identity(on)["numerics"]["sleeping"] is True
+    assert cases.case_id(off) != cases.case_id(on)
+    assert cases.case_id(off) == cases.case_id(config.load(None, ["numerics.sleep_margin_lc=3"]))
