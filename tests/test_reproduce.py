@@ -316,6 +316,11 @@ def test_second_run_recomputes_nothing(quick_run, tmp_path):
         second = json.loads((again / f"{name}.json").read_text())
         ri = second["run_info"]
         assert ri["cases_ran"] == 0 and ri["cases_skipped"] == ri["cases"] > 0, name
+        # the compute time of the study's own cases is that of the first run's cases
+        assert ri["case_wall_seconds"] == first["run_info"]["case_wall_seconds"], name
+        assert ri["own_cases"] == sum(e["cases"] for e in
+                                      ri["case_wall_seconds_by_method"].values()), name
+        assert (ri["case_wall_seconds"] > 0) == (name != "geometry"), name
         # the same numbers from the same cases
         for k in ("fold_length_lc", "phi", "m", "p", "rows"):
             if k in first:
@@ -336,3 +341,4 @@ def test_table_markdown(quick_run, capsys):
     t = capsys.readouterr().out
     assert t.startswith("| study | quantity | paper | ours |")
     assert "p (Eq. 15, w_f slope)" in t and "(not run: `sheetfold reproduce validation`)" in t
+    assert "| study | method | cases | a0 / l_c |" in t and "\n| total | |" in t

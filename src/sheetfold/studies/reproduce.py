@@ -9,7 +9,7 @@
         [--workers N]          # case processes (default 1)
         [--dry-run]            # list each study's cases, done or not, and the estimated time
     sheetfold reproduce --list             # the studies and their settings
-    sheetfold reproduce --table [--out DIR]  # the paper-vs-ours table of DIR/*.json (markdown)
+    sheetfold reproduce --table [--out DIR]  # REPRODUCTION.md's tables from DIR/*.json (markdown)
 
 Studies (``STUDIES``): ``validation`` (Appendices B, C), ``quasistatic`` (Figs. 2-3),
 ``dynamic`` (Figs. 4-5), ``speed-sweep`` (Fig. 6, Eq. 13), ``geometry`` (Fig. 7, Eqs. 14-15),
@@ -21,7 +21,9 @@ their resolved configuration and the package version), so a study run again, or 
 study that needs the same run, recomputes nothing; an interrupted ``reproduce`` resumes from
 the cases' checkpoints.  A study's JSON holds its settings (defaults + preset + ``--set``),
 the method, a0 and dt of every case, the numbers, the comparison with the paper, and the
-run's bookkeeping (cases run / skipped, wall time) under ``run_info``.
+run's bookkeeping under ``run_info``: cases run / skipped, the run's wall time, and the
+cases the study ran itself with the sum of their simulation wall times
+(``case_wall_seconds``: its compute time from scratch, finished cases not recomputed).
 """
 
 from __future__ import annotations
@@ -349,6 +351,7 @@ class Context:
     ids: dict[str, str] = field(default_factory=dict)  #: case id -> ran / skipped / failed
     dry: bool = False
     planned: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    owner: dict[str, str] = field(default_factory=dict)  #: case id -> first study to ask for it
 
     def log(self, msg: str) -> None:
         if self.progress:
@@ -359,7 +362,7 @@ class Context:
         study = STUDIES[name]
         return Context(study, resolve_settings(study, self.preset, self.overrides), self.out,
                        self.cache, self.workers, self.progress, self.overrides, self.preset,
-                       self.ids, self.dry, self.planned)
+                       self.ids, self.dry, self.planned, self.owner)
 
     def _case(self, row, folder, assign, base) -> Case:
         d = self.settings.get("fold_definition", "alternating")
@@ -420,6 +423,7 @@ class Context:
                 raise KeyboardInterrupt
             for r in report.rows:
                 self.ids.setdefault(r["id"], "skipped" if r["id"] in before else "ran")
+                self.owner.setdefault(r["id"], self.study.name)
                 if r["status"] != "completed":
                     self.ids[r["id"]] = "failed"
             for i, row in zip(idx, report.rows):
@@ -749,6 +753,11 @@ def run_quasistatic(ctx: Context) -> dict[str, Any]:
                                       v["curve6"]["width_centre_lc"], paper.QUASISTATIC_WIDTH_LC,
                                       f"h_f {v['curve6']['height_lc']:.4f}; MK w "
                                       f"{100 * rel(v['curve6']['width_centre_lc'], paper.MK_WIDTH_LC):+.2f} %"))
+        elif v.get("status") != "completed":
+            comparison.append(compare(f"variant {name}: w_f", None, paper.QUASISTATIC_WIDTH_LC,
+                                      f"case {v.get('status')} after "
+                                      f"{v.get('fed_length_lc') or 0:.2f} l_c: "
+                                      f"{v.get('error') or v.get('stop')}"))
         else:
             comparison.append(compare(f"variant {name}: w_f", None, paper.QUASISTATIC_WIDTH_LC,
                                       "no closed fold within the fed length "
@@ -1190,7 +1199,7 @@ def phase_brackets(ctx: Context) -> dict[float, dict[str, Any]]:
             p = _point(c)
             g["history"].append({"froude": fr, "point": p, "id": c.row["id"],
                                  "fold_length_lc": c.steady.get("fold_length_lc"),
-                                 "morphology": c.steady.get("morphology")})
+                                 "morphology": c.steady.get("morphology"), **c.numerics()})
             g.setdefault("cases", []).append(c)
             if p is None:
                 g["status"] = "failed"
@@ -1518,6 +1527,7 @@ def run_study(name: str, *, out: Path | str = DEFAULT_OUT, cache: Path | str = D
                         "cases_ran": sum(v == "ran" for v in ctx.ids.values()),
                         "cases_skipped": sum(v == "skipped" for v in ctx.ids.values()),
                         "cases_failed": sum(v == "failed" for v in ctx.ids.values()),
+                        **own_case_time(ctx, name),
                         "cache": str(cache),
                         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}}
     out.mkdir(parents=True, exist_ok=True)
@@ -1525,6 +1535,27 @@ def run_study(name: str, *, out: Path | str = DEFAULT_OUT, cache: Path | str = D
     if figure:
         study.plot(doc, out / f"{name}.png")
     return doc
+
+
+def own_case_time(ctx: Context, name: str) -> dict[str, Any]:
+    """The cases this study ran itself (not those it read from another study) and the sum of
+    their simulation wall times (``stats.wall_seconds`` of each case, cumulative over resumes;
+    whether they ran now or earlier), in total and per method."""
+    by: dict[str, dict[str, Any]] = {}
+    for cid, owner in ctx.owner.items():
+        if owner != name:
+            continue
+        try:
+            summ = json.loads((ctx.cache / "cases" / cid / "summary.json").read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            summ = {}
+        m = ((summ.get("parameters") or {}).get("numerics") or {}).get("method") or "unknown"
+        e = by.setdefault(m, {"cases": 0, "wall_seconds": 0.0})
+        e["cases"] += 1
+        e["wall_seconds"] += float((summ.get("stats") or {}).get("wall_seconds") or 0.0)
+    return {"own_cases": sum(e["cases"] for e in by.values()),
+            "case_wall_seconds": sum(e["wall_seconds"] for e in by.values()),
+            "case_wall_seconds_by_method": dict(sorted(by.items()))}
 
 
 def dry_run(name: str, *, cache: Path | str = DEFAULT_CACHE, preset: str = "full",
@@ -1604,8 +1635,9 @@ def comparison_table(folder: Path | str = DEFAULT_OUT) -> str:
             d = r.get("relative_difference")
             diff = (f"{100 * d:+.2f} %" if d is not None else f(r.get("difference")))
             res = {True: "PASS", False: "FAIL", None: ""}[r.get("pass")]
-            lines.append(f"| {name}{tag} | {r['quantity']} | {f(r['paper'])} | {f(r['ours'])} | "
-                         f"{diff} | {r.get('target', '')} | {res} | {r.get('note', '')} |")
+            cells = [f"{name}{tag}", r["quantity"], f(r["paper"]), f(r["ours"]), diff,
+                     r.get("target", ""), res, r.get("note", "")]
+            lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -1625,33 +1657,121 @@ def _case_numerics(doc: Any) -> list[dict[str, Any]]:
 
 
 def numerics_table(folder: Path | str = DEFAULT_OUT) -> str:
-    """Per study: the methods, particle spacings a0 and time steps dt of its cases."""
-    lines = ["| study | cases | method | a0 / l_c | dt (s) | k_c / k_a | run time |",
+    """Per study and method: the cases the study ran itself, their particle spacings a0, time
+    steps dt and contact stiffnesses, and the sum of their simulation wall times
+    (``run_info.case_wall_seconds_by_method``: the compute time from scratch); the
+    validation runs its own chains (its time: the study's wall time)."""
+    lines = ["| study | method | cases | a0 / l_c | dt (s) | k_c / k_a | case wall time |",
              "|---|---|---|---|---|---|---|"]
+    total, n_total = 0.0, 0
     for name in ORDER:
         path = Path(folder) / f"{name}.json"
         if not path.exists():
             continue
         doc = json.loads(path.read_text())
-        recs = {r["id"]: r for r in _case_numerics(doc)}.values()
         ri = doc.get("run_info", {})
-        t = f"{ri.get('wall_seconds', 0):.0f} s ({ri.get('cases_ran', 0)} of {ri.get('cases', 0)} cases run)"
-        if not recs:
-            lines.append(f"| {name} | - | (own chains) | - | - | - | {t} |")
+        recs = list({r["id"]: r for r in _case_numerics(doc)}.values())
+        by = ri.get("case_wall_seconds_by_method")
+        if name == "validation":
+            total += ri.get("wall_seconds", 0.0)
+            lines.append(f"| {name} | (own chains, rerun every time) | - | - | - | - | "
+                         f"{ri.get('wall_seconds', 0):.0f} s |")
             continue
-        by: dict[str, list] = {}
-        for r in recs:
-            by.setdefault(r["method"], []).append(r)
-        for m, rs in sorted(by.items()):
+        if by is None:  # a JSON from before run_info had the case times
+            by = {m: {"cases": None, "wall_seconds": None} for m in
+                  sorted({r["method"] for r in recs})}
+        if not by:
+            src = ", ".join(doc.get("settings", {}).get("sources", [])) or "other studies"
+            lines.append(f"| {name} | (none: reads the cases of {src}) | 0 | - | - | - | - |")
+            continue
+        for m, e in by.items():
+            rs = [r for r in recs if r["method"] == m]
             a0 = sorted({round(r["spacing_lc"], 4) for r in rs if r.get("spacing_lc")})
             dts = [r["dt"] for r in rs if r.get("dt")]
             kc = sorted({r.get("contact_stiffness_factor") for r in rs
                          if r.get("contact_stiffness_factor") is not None})
-            a0s = ", ".join(f"{v:g}" for v in a0) if len(a0) <= 4 else f"{a0[0]:g} - {a0[-1]:g}"
+            a0s = (", ".join(f"{v:g}" for v in a0) if len(a0) <= 4 else
+                   f"{a0[0]:g} - {a0[-1]:g}") if a0 else "-"
             dt = (f"{min(dts):.3g}" if max(dts) == min(dts) else
                   f"{min(dts):.3g} - {max(dts):.3g}") if dts else "-"
-            lines.append(f"| {name} | {len(rs)} | {m} | {a0s} | {dt} | "
-                         f"{', '.join(f'{v:g}' for v in kc)} | {t} |")
+            w = e.get("wall_seconds")
+            if w is not None:
+                total += w
+                n_total += e["cases"]
+            lines.append(f"| {name} | {m} | {'-' if e['cases'] is None else e['cases']} | {a0s} | "
+                         f"{dt} | {', '.join(f'{v:g}' for v in kc) or '-'} | "
+                         f"{'-' if w is None else _duration(w)} |")
+    lines.append(f"| total | | {n_total} | | | | {_duration(total)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds:.0f} s ({seconds / 60:.1f} min)"
+    return f"{seconds:.0f} s ({seconds / 3600:.2f} h)"
+
+
+def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The quasistatic study: w_f, h_f slopes by definition, and every variant's first fold."""
+    path = Path(folder) / "quasistatic.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+    pp, fi = doc["paper"], doc["fits"]
+    lines = ["| quantity (slope against l_c) | curve 6 | curve 5 | curve 6 vs paper | "
+             "curve 6 vs MK |", "|---|---|---|---|---|"]
+    for key in ("width_centre_lc", "width_feed_lc", "width_loop_lc", "span_lc", "height_lc"):
+        ref = ("fold_height_lc", "mk_fold_height_lc") if key == "height_lc" else \
+            ("fold_width_lc", "mk_fold_width_lc")
+        c6, c5 = (fi[f"{w}.{key}"]["proportional"] for w in ("curve6", "curve5"))
+        lines.append(f"| {key} | {c6['slope']:.4g} +- {c6['slope_se']:.1g} | {c5['slope']:.4g} | "
+                     f"{100 * rel(c6['slope'], pp[ref[0]]):+.1f} % | "
+                     f"{100 * rel(c6['slope'], pp[ref[1]]):+.1f} % |")
+    lines += ["", "| variant (E = 300 MPa) | method | dt (s) | w_f centre | loop width | h_f | "
+              "closing footprint x | fed at closing | l_f |", "|---" * 9 + "|"]
+    for name, v in doc.get("variants", {}).items():
+        head = f"| {name} | {v.get('method')} | {v.get('dt') or 0:.3g} |"
+        if not v.get("closed"):
+            why = (f"{v.get('status')} at {v.get('fed_length_lc') or 0:.2f} l_c fed"
+                   if v.get("status") != "completed" else
+                   f"no closed fold in {v.get('fed_length_lc') or 0:.1f} l_c "
+                   f"(widest spread {v.get('spread_max_lc') or 0:.2f})")
+            lines.append(f"{head} {why} | | | | | |")
+            continue
+        c6 = v["curve6"]
+        lines.append(f"{head} {c6['width_centre_lc']:.3f} | {c6['width_loop_lc']:.3f} | "
+                     f"{c6['height_lc']:.4f} | {v['footprints_lc'][1]:+.2f} | "
+                     f"{v['fed_at_close_lc']:.2f} | {v['fold_length_lc']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def convergence_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The convergence study: means +- standard errors over the same folds, and the relative
+    change of each variant (in standard errors of the difference)."""
+    path = Path(folder) / "convergence.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+    var = ("base", "a0/2", "dt/2")
+    lines = ["| case | quantity | base | a0/2 | change | dt/2 | change |",
+             "|---|---|---|---|---|---|---|"]
+    for name, c in doc.get("cases", {}).items():
+        v, ch, nu = c["values"], c["changes"], c["numerics"]
+        lines.append(f"| {name} | a0 / l_c; dt (s) | " + " | | ".join(
+            f"{nu[k]['spacing_lc']:g}; {nu[k]['dt']:.3g}" for k in var) + " | |")
+        lines.append(f"| {name} | folds averaged | " + " | | ".join(
+            str(v[k]["n"]) for k in var) + " | |")
+        for q, label in (("fold_length", "l_f / l_c"), ("fold_width", "w_f / l_c"),
+                         ("fold_height", "h_f / l_c")):
+            cells = []
+            for k in var:
+                cells.append(f"{v[k][q + '_lc']:.4g} +- {v[k][q + '_se_lc']:.2g}")
+                if k != "base":
+                    d, z = ch[k][q + "_lc"], ch[k]["in_standard_errors"][q + "_lc"]
+                    cells.append("-" if d is None else f"{100 * d:+.2f} % ({z:+.1f} SE)")
+            lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -1665,7 +1785,11 @@ def cmd(args: argparse.Namespace) -> int:
         return 0
     if args.table:
         print(comparison_table(args.out))
-        print(numerics_table(args.out), end="")
+        print(numerics_table(args.out))
+        for extra in (quasistatic_table, convergence_table):
+            t = extra(args.out)
+            if t:
+                print(t)
         return 0
     names = ORDER if args.all else args.names
     if not names:
@@ -1750,7 +1874,8 @@ def register(subparsers) -> None:
                    help="list the cases, done or not, with estimated times; run nothing")
     p.add_argument("--list", action="store_true", help="the studies and their settings")
     p.add_argument("--table", action="store_true",
-                   help="print the paper-vs-ours table of OUT/*.json (markdown)")
+                   help="print the tables of REPRODUCTION.md from OUT/*.json (markdown): "
+                   "paper vs ours, numerics and compute time, quasistatic, convergence")
     p.add_argument("--no-figure", action="store_true", help="write the JSON only")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=cmd)
