@@ -4,7 +4,7 @@
     python bench/methods.py --quick              # short runs only (~3 min): a smoke test
     python bench/methods.py --no-sweep --no-growth --cases dynamic
 
-For each method (reference, implicit-euler, implicit-verlet, implicit-midpoint = fast) and each case
+For each method (reference, implicit-euler, implicit-verlet = fast, implicit-midpoint) and each case
 (quasistatic, dynamic, point contact at V0/sqrt(gH) = 2, high viscosity mu/mu_* = 7.4) it
 records ns per particle-step, wall seconds per simulated second, total wall seconds, the
 speed-up over the reference measured in this run, and the fold metrics (steady state of the
@@ -33,22 +33,25 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from kernel import machine  # noqa: E402
 
+from sheetfold.state import A_FED, C_ASLEEP  # noqa: E402
+
 #: The accuracy contract's cases: (example, overrides).  Fed lengths long enough for the
-#: reference to settle where it settles (point contact: ~30 folds).
+#: reference to reach its steady folds (the clamped feed's start-up needs ~50 l_c at
+#: V0 = 0.5 sqrt(gH); point contact: ~30 folds).
 CASES = {
     "quasistatic": ("quasistatic.toml", []),
-    "dynamic": ("dynamic.toml", ["run.fed_length_lc=40", "run.frames=400"]),
+    "dynamic": ("dynamic.toml", ["run.fed_length_lc=100", "run.frames=1200"]),
     "point_contact": ("dynamic.toml", ["feed.froude=2.0", "run.fed_length_lc=80",
-                                       "run.frames=800"]),
-    "viscous": ("dynamic.toml", ["sheet.viscosity_ratio=7.4", "run.fed_length_lc=40",
-                                 "run.frames=400"]),
+                                       "run.frames=1600"]),
+    "viscous": ("dynamic.toml", ["sheet.viscosity_ratio=7.4", "run.fed_length_lc=100",
+                                 "run.frames=1200"]),
 }
 QUICK = {
     "dynamic": ("dynamic.toml", ["run.fed_length_lc=6", "run.frames=60"]),
     "point_contact": ("dynamic.toml", ["feed.froude=2.0", "run.fed_length_lc=8",
                                        "run.frames=80"]),
 }
-METHOD_NAMES = ["reference", "implicit-euler", "implicit-verlet", "implicit-midpoint"]  # fast = midpoint
+METHOD_NAMES = ["reference", "implicit-euler", "implicit-verlet", "implicit-midpoint"]
 METRICS = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
 
 
@@ -63,7 +66,7 @@ def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> di
     walls = []
 
     def on_frame(state):
-        walls.append((time.perf_counter(), float(state.acc[1]), state.n))
+        walls.append((time.perf_counter(), float(state.acc[A_FED]), state.n))
 
     t0 = time.perf_counter()
     res = simulate(problem, out / f"{case}_{method}" if out else None, analyse=summarise_run,
@@ -97,10 +100,17 @@ def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> di
 
 
 def run_contract(methods=METHOD_NAMES, cases=CASES, out: Path | None = None,
-                 log=print) -> list[dict]:
+                 log=print, reuse: dict | None = None) -> list[dict]:
+    """Every method on every case; ``reuse`` maps (case, method) to a row of an earlier
+    run with the same overrides, taken instead of running it again."""
     rows = []
     for case in cases:
         for method in methods:
+            old = (reuse or {}).get((case, method))
+            if old is not None and old["overrides"] == cases[case][1]:
+                rows.append({**old, "reused": True})
+                log(f"{case:14s} {method:16s} reused from an earlier run")
+                continue
             row = run_case(case, method, cases, out)
             rows.append(row)
             st = row["steady"] if row["steady"]["reached"] else row["late"]
@@ -188,11 +198,28 @@ def run_sweep(workers: int = 2) -> dict:
     return summary
 
 
-def run_growth() -> dict:
-    """Wall time of the fast method vs fed length (one long run) and vs a0."""
+def run_growth(fed_length_lc: float = 100.0) -> dict:
+    """Wall time of the fast method vs fed length (one long run each, sleeping off and on)
+    and vs a0."""
     from sheetfold import config, simulate
 
-    out = {"vs_spacing": []}
+    out = {"vs_spacing": [], "vs_fed_length": {}}
+    for sleep in (False, True):
+        problem = config.load(ROOT / "examples" / "dynamic.toml",
+                              [f"run.fed_length_lc={fed_length_lc}", "run.frames=200",
+                               'numerics.method="fast"', f"numerics.sleeping={str(sleep).lower()}"])
+        walls = []
+        t0 = time.perf_counter()
+        res = simulate(problem, on_frame=lambda s: walls.append(
+            (time.perf_counter() - t0, float(s.acc[A_FED]) / problem.derived.gravitobending_length,
+             s.n, int(s.counts[C_ASLEEP]))))
+        st = res.summary["stats"]
+        out["vs_fed_length"]["sleeping" if sleep else "awake"] = {
+            "total_wall_seconds": time.perf_counter() - t0,
+            "wall_seconds_per_simulated_second": st["wall_seconds_per_simulated_second"],
+            "particles_asleep_end": st["particles_asleep"], "n_particles_end": st["n_particles"],
+            "frames": [{"wall_seconds": w, "fed_length_lc": f, "n": n, "asleep": a}
+                       for w, f, n, a in walls]}
     for spacing in (0.05, 0.07, 0.1, 0.13):
         problem = config.load(ROOT / "examples" / "dynamic.toml",
                               [f"numerics.spacing_lc={spacing}", "run.fed_length_lc=12",
@@ -216,17 +243,14 @@ def plot_growth(rows: list[dict], growth: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    l_c = 0.0399
-    for r in rows:
-        if r["case"] != "dynamic" or not r["wall_vs_fed"]:
-            continue
-        w = np.array(r["wall_vs_fed"], float)
-        a1.plot(w[:, 1] / l_c, w[:, 0], label=r["method"])
+    for name, g in growth.get("vs_fed_length", {}).items():
+        f = g["frames"]
+        a1.plot([v["fed_length_lc"] for v in f], [v["wall_seconds"] for v in f],
+                label=f"fast, sleeping {'on' if name == 'sleeping' else 'off'}")
     a1.set_xlabel("fed length / l_c")
     a1.set_ylabel("wall seconds (dynamic case)")
-    a1.set_yscale("log")
     a1.legend()
-    a1.set_title("cost vs fed length (N grows: landed sheet stays)")
+    a1.set_title("cost vs fed length (the landed sheet stays in the model)")
     if growth.get("vs_spacing"):
         g = growth["vs_spacing"]
         x = [v["spacing_lc"] for v in g]
@@ -285,6 +309,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-growth", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, default=ROOT / "bench" / "results" / "methods.json")
+    ap.add_argument("--reuse", type=Path, default=None, metavar="JSON",
+                    help="take the rows of these methods (--reuse-methods) from an earlier "
+                         "run's JSON where its overrides match (the reference's take ~1 h)")
+    ap.add_argument("--reuse-methods", default="reference")
     args = ap.parse_args(argv)
     cases = QUICK if args.quick else CASES
     if args.cases:
@@ -299,7 +327,12 @@ def main(argv: list[str] | None = None) -> int:
     result = {"benchmark": "methods", "machine": machine(), "quick": args.quick,
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "cases": [], "sweep": None,
               "growth": None}
-    result["cases"] = run_contract(methods, cases)
+    reuse = None
+    if args.reuse:
+        keep = set(args.reuse_methods.split(","))
+        reuse = {(r["case"], r["method"]): r for r in json.loads(args.reuse.read_text())["cases"]
+                 if r["method"] in keep}
+    result["cases"] = run_contract(methods, cases, reuse=reuse)
     for m in set(methods) - {"reference"}:
         result.setdefault("agreement", {})[m] = compare(result["cases"], m)
     if not args.no_sweep and not args.quick:
@@ -308,6 +341,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{result['sweep'].get('statuses')}")
     if not args.no_growth and not args.quick:
         result["growth"] = run_growth()
+        for name, g in result["growth"]["vs_fed_length"].items():
+            print(f"growth, sleeping {name}: {g['total_wall_seconds']:.1f} s, "
+                  f"{g['wall_seconds_per_simulated_second']:.3g} s/s, asleep at the end "
+                  f"{g['particles_asleep_end']} of {g['n_particles_end']}")
     result["machine"]["load_average_end"] = os.getloadavg()
     result["tables"] = tables(result)
     print(result["tables"])

@@ -56,12 +56,12 @@ from numba import njit
 from ..forces import axial, bending, contact
 from ..params import Derived, stability_limit
 from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
-                     A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_N, C_STEPS, C_TOP_LANDED,
+                     A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_ASLEEP, C_N, C_STEPS, C_TOP_LANDED,
                      C_TOUCHDOWNS, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_CA, P_CN, P_DT,
                      P_BENDING_PAPER, P_CB, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND,
                      P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
 from . import sleeping
-from .semi_implicit import _insert_if_due, move_feed
+from .semi_implicit import _insert_if_due, move_feed, sleep_arg
 
 
 EULER = 0
@@ -389,7 +389,7 @@ def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
-def advance(s, p, nsteps, scheme, restitution, scr, bw):
+def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
     """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
@@ -422,7 +422,9 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
         v_feed = 0.0
         if feeding:
             v_feed = move_feed(s, p, t, dt)
-        awake = sleeping.first_awake(s, p)
+        awake = 0  # sleep: None (no sleeping, compiled without it) or True
+        if sleep is not None:
+            awake = s.counts[C_ASLEEP]
         lo = max(awake - 1, 0)  # the awake part and its fixed end (the last sleeping one)
         # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
         for i in range(lo, n):
@@ -583,6 +585,8 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw):
         if feeding:
             s.acc[A_FED] += v_feed * dt
             _insert_if_due(s, p)
+        if sleep is not None:
+            sleeping.after_step(s, p)
     return OK
 
 
@@ -682,7 +686,7 @@ class _ImplicitBase:
         cap = len(state.pos)
         e = restitution(p[P_CN] / (2.0 * math.sqrt(p[P_KC] * p[P_MASS])))
         return advance(state, p, nsteps, cls.scheme, e, np.empty((cap, N_SCRATCH)),
-                       np.empty((N_BENDING_ROWS, cap)))
+                       np.empty((N_BENDING_ROWS, cap)), sleep_arg(p))
 
 
 class ImplicitEuler(_ImplicitBase):

@@ -29,11 +29,11 @@ from ..params import DT_SAFETY, Derived
 from . import sleeping
 from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
                      A_E_INSERTED, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY,
-                     C_INSERTED, C_N, C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, FED, FULL, HELD_X,
+                     C_ASLEEP, C_INSERTED, C_N, C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, FED, FULL, HELD_X,
                      HELD_Y, LANDED, OK, P_A0, P_BENDING_PAPER, P_CA, P_CB, P_CN, P_DT, P_FEED,
                      P_FEED_HELD, P_FEED_X, P_FEED_Y, P_FRICTION_MODEL, P_G, P_GROUND, P_GX,
                      P_INSERT_MATCHED, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_RAMP_TIME,
-                     P_TOUCH_GAP, P_V0)
+                     P_SLEEP_SPEED, P_TOUCH_GAP, P_V0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -184,7 +184,11 @@ def _resultants(pos, vel, n, p, w, awake=0):
     d_axial = 0.0
     d_bend = 0.0
     max_angle = 0.0
-    for j in range(max(awake - 2, 0), n - 1):
+    # loops written as range(count) + offset: numba's range(start, stop) costs ~15 %
+    # here (measured), the form below vectorises as well as range(stop)
+    lo = max(awake - 2, 0)
+    for jj in range(n - 1 - lo):
+        j = jj + lo
         ex, ey, inv, tension, pw = axial.segment(pos, vel, j, a0, k_a, c_a)
         w[W_EX, j] = ex
         w[W_EY, j] = ey
@@ -196,7 +200,9 @@ def _resultants(pos, vel, n, p, w, awake=0):
     w[W_SHEAR_HIGH, 0] = 0.0
     w[W_SHEAR_LOW, n - 1] = 0.0
     w[W_SHEAR_HIGH, n - 1] = 0.0
-    for j in range(max(awake - 1, 1), n - 1):
+    lo = max(awake - 1, 1)
+    for jj in range(n - 1 - lo):
+        j = jj + lo
         s1, s2, pw, angle = bending.element(vel, j, w[W_EX, j - 1], w[W_EY, j - 1],
                                             w[W_INV_L, j - 1], w[W_EX, j], w[W_EY, j],
                                             w[W_INV_L, j], inv_a0, k_b, c_b, paper_form)
@@ -204,7 +210,9 @@ def _resultants(pos, vel, n, p, w, awake=0):
         w[W_SHEAR_HIGH, j] = s2
         d_bend += pw
         max_angle = max(max_angle, angle)
-    for j in range(max(awake - 1, 0), n - 1):
+    lo = max(awake - 1, 0)
+    for jj in range(n - 1 - lo):
+        j = jj + lo
         # segment j: element j+1 pushes its lower end (s1), element j its upper end (s2)
         shear = w[W_SHEAR_LOW, j + 1] - w[W_SHEAR_HIGH, j]
         w[W_RES_X, j] = w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j]
@@ -229,9 +237,52 @@ def internal_forces(pos, vel, p):
     return out, powers[0], powers[1]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _move(s, p, awake, n, t):
+    """Move particles awake .. n-1 under their resultants, gravity, ground and friction.
+
+    Returns the step's (numerical damping, friction, contact damping, boundary work).
+    """
+    w = s.work
+    dt = p[P_DT]
+    m = p[P_MASS]
+    weight = m * p[P_G]
+    pull = m * p[P_GX]
+    ground = p[P_GROUND] > 0.0
+    model = int(p[P_FRICTION_MODEL])
+    gap = int(p[P_TOUCH_GAP])
+    d_num = 0.0
+    d_fric = 0.0
+    d_cont = 0.0
+    w_bound = 0.0
+    prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
+    prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
+    for ii in range(n - awake):
+        i = ii + awake
+        if i < n - 1:
+            rx = w[W_RES_X, i]
+            ry = w[W_RES_Y, i]
+        else:
+            rx = 0.0
+            ry = 0.0
+        a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, p[P_LAMBDA], m,
+                             ground, p[P_KC], p[P_CN], p[P_MU_F], model, dt, gap, t)
+        prev_x = rx
+        prev_y = ry
+        d_num += a
+        d_fric += b
+        d_cont += c
+        w_bound += d
+    return d_num, d_fric, d_cont, w_bound
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
-def advance(s, p, nsteps):
+def advance(s, p, nsteps, sleep=None):
     """Advance the state ``s`` by ``nsteps`` steps of the semi-implicit Euler scheme.
+
+    ``sleep``: None (no sleeping) or True.  numba compiles each case separately and drops
+    the sleeping code from the first (with it the loops start at a run-time index, ~10 %
+    slower per particle-step, measured): see :func:`sleep_arg`.
 
     Per step: segment resultants (axial + bending, from the old state), then one pass that
     gathers each particle's force, adds gravity, ground and friction, and moves it.
@@ -239,17 +290,7 @@ def advance(s, p, nsteps):
     Returns FULL, before the step, when a fed particle might not fit: grow and call again.
     """
     dt = p[P_DT]
-    lam = p[P_LAMBDA]
-    m = p[P_MASS]
-    weight = m * p[P_G]
-    pull = m * p[P_GX]
-    k_c = p[P_KC]
-    c_n = p[P_CN]
-    mu_f = p[P_MU_F]
-    model = int(p[P_FRICTION_MODEL])
-    ground = p[P_GROUND] > 0.0
     feeding = p[P_FEED] > 0.0
-    gap = int(p[P_TOUCH_GAP])
     w = s.work
     for _ in range(nsteps):
         n = s.counts[C_N]
@@ -257,29 +298,11 @@ def advance(s, p, nsteps):
         if feeding and n + 1 >= s.pos.shape[0]:
             return FULL
         v_feed = move_feed(s, p, t, dt) if feeding else 0.0
-        awake = sleeping.first_awake(s, p)
+        awake = 0
+        if sleep is not None:
+            awake = s.counts[C_ASLEEP]
         d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w, awake)
-        d_num = 0.0
-        d_fric = 0.0
-        d_cont = 0.0
-        w_bound = 0.0
-        prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
-        prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
-        for i in range(awake, n):
-            if i < n - 1:
-                rx = w[W_RES_X, i]
-                ry = w[W_RES_Y, i]
-            else:
-                rx = 0.0
-                ry = 0.0
-            a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m, ground,
-                                 k_c, c_n, mu_f, model, dt, gap, t)
-            prev_x = rx
-            prev_y = ry
-            d_num += a
-            d_fric += b
-            d_cont += c
-            w_bound += d
+        d_num, d_fric, d_cont, w_bound = _move(s, p, awake, n, t)
         s.acc[A_D_AXIAL] += d_axial * dt
         s.acc[A_D_BENDING] += d_bend * dt
         if max_angle > s.acc[A_MAX_ANGLE]:
@@ -293,6 +316,8 @@ def advance(s, p, nsteps):
         if feeding:
             s.acc[A_FED] += v_feed * dt
             _insert_if_due(s, p)
+        if sleep is not None:
+            sleeping.after_step(s, p)
     return OK
 
 
@@ -315,4 +340,9 @@ class SemiImplicitEuler:
 
     @staticmethod
     def advance(state, p, nsteps: int) -> int:
-        return advance(state, p, nsteps)
+        return advance(state, p, nsteps, sleep_arg(p))
+
+
+def sleep_arg(p: np.ndarray) -> bool | None:
+    """The kernels' ``sleep`` argument: True when sleeping is on, else None."""
+    return True if p[P_SLEEP_SPEED] > 0.0 else None

@@ -37,11 +37,11 @@ _ASLEEP_IN_RUN = 2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def first_awake(s, p):
-    """The first awake particle before a step; re-places the boundary when it is due."""
-    if p[P_SLEEP_SPEED] <= 0.0 or s.counts[C_STEPS] % int(p[P_SLEEP_EVERY]) != 0:
-        return s.counts[C_ASLEEP]
-    return update(s, p)
+def after_step(s, p):
+    """Called by the integrators after each step: re-places the boundary when it is due.
+    (The kernels read the boundary, ``counts[C_ASLEEP]``, at the start of a step.)"""
+    if p[P_SLEEP_SPEED] > 0.0 and s.counts[C_STEPS] % int(p[P_SLEEP_EVERY]) == 0:
+        update(s, p)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
