@@ -25,6 +25,11 @@ def test_examples_resolve_to_the_papers_cases():
     assert d.viscosity_scale == pytest.approx(270.0, rel=1e-3)
     qs = config.load(ROOT / "examples" / "quasistatic.toml")
     assert qs.derived.froude == pytest.approx(0.01)
+    # the main job: the dynamic case itself, only the method, sleeping and the stop differ
+    steady = config.load(ROOT / "examples" / "steady.toml")
+    assert steady.sheet == dyn.sheet and steady.feed == dyn.feed
+    assert (steady.numerics.method, steady.numerics.sleeping, steady.run.until) == \
+        ("fast", True, "steady")
 
 
 def test_si_and_nondimensional_forms_agree():
