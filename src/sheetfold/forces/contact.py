@@ -27,14 +27,14 @@ def normal_force(y, vy, k_c, c_n):
     """Normal force on a particle at height y; returns (f_n, its dashpot part).
 
     The dashpot part f_d does work ``f_d v dt``; the integrator evaluates it with the
-    step's mean velocity so the ledger stays exact for this stiff term.
+    step's mean velocity so the ledger stays exact for this stiff term.  Selects, no
+    branches: the integrators' particle loops vectorise.
     """
-    if y >= 0.0:
-        return 0.0, 0.0
     spring = -k_c * y
-    f_n = spring - c_n * vy
-    if f_n < 0.0:
-        f_n = 0.0
+    total = spring - c_n * vy
+    f_n = total if total > 0.0 else 0.0
+    if y >= 0.0:  # off the ground (a select too)
+        return 0.0, 0.0
     return f_n, f_n - spring
 
 
@@ -43,20 +43,15 @@ def friction_force(f_n, v_trial, mass, dt, mu_f, model):
     """Tangential friction force given f_n and the trial velocity without friction.
 
     ``v_trial`` is the tangential velocity the particle would have at the end of the step
-    with every other force applied.
+    with every other force applied.  Every case is evaluated and one selected (no
+    branches: the integrators' particle loops vectorise).
     """
-    if f_n <= 0.0 or mu_f <= 0.0:
-        return 0.0
     bound = mu_f * f_n
-    if model == STICK:
-        needed = -mass * v_trial / dt
-        if abs(needed) <= bound:
-            return needed
-    if v_trial > 0.0:
-        return -bound
-    if v_trial < 0.0:
-        return bound
-    return 0.0
+    needed = -mass * v_trial / dt  # the force that stops the particle in this step
+    slide = -bound if v_trial > 0.0 else (bound if v_trial < 0.0 else 0.0)
+    stick = model == STICK and abs(needed) <= bound
+    force = needed if stick else slide
+    return 0.0 if (f_n <= 0.0 or mu_f <= 0.0) else force
 
 
 @njit(cache=True, error_model="numpy")

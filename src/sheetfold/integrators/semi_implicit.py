@@ -15,6 +15,11 @@ output frames.  Energy ledger per step (v_bar = (v_old + v_new) / 2):
 
 With these, kinetic energy changes exactly by the work of all forces over the step, so the
 budget closes up to the O(dt) error of the conservative forces.
+
+Speed: every per-step loop over particles or elements is free of branches and of
+dependences between iterations, so the compiler vectorises it; the ledger sums are
+vectorised reductions (partial sums: the ledger's round-off differs from a sequential
+sum's, the motion does not), and the rare touchdown logging runs in a loop of its own.
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from ..forces import axial, bending, contact
 from ..params import DT_SAFETY, Derived
@@ -109,52 +115,93 @@ def _insert_if_due(s, p):
     s.acc[A_E_INSERTED] += e
 
 
+@intrinsic
+def _plus(typingctx, total, x):
+    """``total + x`` for a loop's ledger sum, free to be reassociated.
+
+    The flag sits on this one addition only (numba's fastmath would put it on the whole
+    kernel): the compiler may vectorise the loop, summing in several partial sums (a
+    round-off change to the ledger), while the physics keeps its order of operations.
+    """
+    def codegen(context, builder, sig, args):
+        return builder.fadd(args[0], args[1], flags=("reassoc", "nsz"))
+    return types.float64(types.float64, types.float64), codegen
+
+
+@intrinsic
+def _larger(typingctx, a, b):
+    """``max(a, b)`` for a loop's running maximum, as a reduction the compiler vectorises
+    (the no-NaN flag: a NaN angle, of a sheet that blew up, need not propagate)."""
+    def codegen(context, builder, sig, args):
+        flags = ("nnan", "nsz")
+        above = builder.fcmp_ordered(">", args[0], args[1], flags=flags)
+        return builder.select(above, args[0], args[1], flags=flags)
+    return types.float64(types.float64, types.float64), codegen
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt, gap, t):
+def _log_landing(s, i, t, gap):
+    """Mark particle i landed; a touchdown is logged if it lands more than ``gap``
+    particles above the highest landed one (a new fold, not the sheet's own contact)."""
+    s.flags[i] = s.flags[i] | LANDED
+    top_landed = s.counts[C_TOP_LANDED]
+    if i > top_landed + gap:
+        k = s.counts[C_TOUCHDOWNS]
+        if k < s.events.shape[0]:
+            s.events[k, 0] = t
+            s.events[k, 1] = i
+        s.counts[C_TOUCHDOWNS] = k + 1
+    if i > top_landed:
+        s.counts[C_TOP_LANDED] = i
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _landings(s, awake, n, t, gap):
+    """Log the particles of ``awake .. n-1`` that touch the ground for the first time.
+
+    Run before the move (the test is on the step's start positions).  A particle lands
+    once, so a cheap count that the compiler vectorises finds whether there is any, and
+    the logging loop, in particle order, runs in the rare steps where there is.
+    """
+    due = 0
+    for ii in range(n - awake):
+        i = ii + awake
+        due += (s.pos[i, 1] < 0.0) & ((s.flags[i] & LANDED) == 0)
+    if due == 0:
+        return
+    for ii in range(n - awake):
+        i = ii + awake
+        if s.pos[i, 1] < 0.0 and not (s.flags[i] & LANDED):
+            _log_landing(s, i, t, gap)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt):
     """Move particle i under the force (fx, fy); returns its ledger increments.
 
     (numerical damping, friction, contact damping dissipation, boundary work)
+    Written with selects, no branches: the update loop vectorises.  A particle off the
+    ground gets f_n = 0 and so no friction; a held component keeps its velocity, and the
+    constraint force -F does the work ``-F v dt`` instead of the dampings.
     """
     vx = s.vel[i, 0]
     vy = s.vel[i, 1]
     fl = s.flags[i]
-    f_n = 0.0
-    f_dash = 0.0
-    d_num = 0.0
-    d_fric = 0.0
-    d_cont = 0.0
-    w_bound = 0.0
-    if ground and s.pos[i, 1] < 0.0:
-        f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n)
-        fy += f_n
-        if not (fl & LANDED):
-            s.flags[i] = fl | LANDED
-            top_landed = s.counts[C_TOP_LANDED]
-            if i > top_landed + gap:
-                k = s.counts[C_TOUCHDOWNS]
-                if k < s.events.shape[0]:
-                    s.events[k, 0] = t
-                    s.events[k, 1] = i
-                s.counts[C_TOUCHDOWNS] = k + 1
-            if i > top_landed:
-                s.counts[C_TOP_LANDED] = i
-    if fl & HELD_X:
-        w_bound -= fx * vx * dt  # the constraint force -F at constant velocity
-        vx_new = vx
-    else:
-        vx_new = (1.0 - lam) * vx + fx / m * dt
-        if f_n > 0.0:
-            ff = contact.friction_force(f_n, vx_new, m, dt, mu_f, model)
-            vx_new += ff / m * dt
-            d_fric -= ff * 0.5 * (vx + vx_new) * dt
-        d_num += lam * m * vx * 0.5 * (vx + vx_new)
-    if fl & HELD_Y:
-        w_bound -= fy * vy * dt
-        vy_new = vy
-    else:
-        vy_new = (1.0 - lam) * vy + fy / m * dt
-        d_num += lam * m * vy * 0.5 * (vy + vy_new)
-        d_cont -= f_dash * 0.5 * (vy + vy_new) * dt
+    held_x = (fl & HELD_X) != 0
+    held_y = (fl & HELD_Y) != 0
+    f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n) if ground else (0.0, 0.0)
+    fy += f_n
+    trial = (1.0 - lam) * vx + fx / m * dt
+    ff = contact.friction_force(f_n, trial, m, dt, mu_f, model)
+    free_x = trial + ff / m * dt
+    free_y = (1.0 - lam) * vy + fy / m * dt
+    vx_new = vx if held_x else free_x
+    vy_new = vy if held_y else free_y
+    d_num = ((0.0 if held_x else lam * m * vx * 0.5 * (vx + free_x))
+             + (0.0 if held_y else lam * m * vy * 0.5 * (vy + free_y)))
+    d_fric = 0.0 if held_x else -ff * 0.5 * (vx + free_x) * dt
+    d_cont = 0.0 if held_y else -f_dash * 0.5 * (vy + free_y) * dt
+    w_bound = -((fx * vx * dt if held_x else 0.0) + (fy * vy * dt if held_y else 0.0))
     s.vel[i, 0] = vx_new
     s.vel[i, 1] = vy_new
     s.pos[i, 0] += vx_new * dt
@@ -194,7 +241,7 @@ def _resultants(pos, vel, n, p, w, awake=0):
         w[W_EY, j] = ey
         w[W_INV_L, j] = inv
         w[W_TENSION, j] = tension
-        d_axial += pw
+        d_axial = _plus(d_axial, pw)
     # element j's shear on segment j-1 (its lower arm) and on segment j (its upper arm)
     w[W_SHEAR_LOW, 0] = 0.0
     w[W_SHEAR_HIGH, 0] = 0.0
@@ -208,8 +255,8 @@ def _resultants(pos, vel, n, p, w, awake=0):
                                             w[W_INV_L, j], inv_a0, k_b, c_b, paper_form)
         w[W_SHEAR_LOW, j] = s1
         w[W_SHEAR_HIGH, j] = s2
-        d_bend += pw
-        max_angle = max(max_angle, angle)
+        d_bend = _plus(d_bend, pw)
+        max_angle = _larger(max_angle, angle)
     lo = max(awake - 1, 0)
     for jj in range(n - 1 - lo):
         j = jj + lo
@@ -217,6 +264,8 @@ def _resultants(pos, vel, n, p, w, awake=0):
         shear = w[W_SHEAR_LOW, j + 1] - w[W_SHEAR_HIGH, j]
         w[W_RES_X, j] = w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j]
         w[W_RES_Y, j] = w[W_TENSION, j] * w[W_EY, j] - shear * w[W_EX, j]
+    w[W_RES_X, n - 1] = 0.0  # no segment above the top particle
+    w[W_RES_Y, n - 1] = 0.0
     return d_axial, d_bend, max_angle
 
 
@@ -250,29 +299,28 @@ def _move(s, p, awake, n, t):
     pull = m * p[P_GX]
     ground = p[P_GROUND] > 0.0
     model = int(p[P_FRICTION_MODEL])
-    gap = int(p[P_TOUCH_GAP])
+    lam, k_c, c_n, mu_f = p[P_LAMBDA], p[P_KC], p[P_CN], p[P_MU_F]
+    if ground:
+        _landings(s, awake, n, t, int(p[P_TOUCH_GAP]))
     d_num = 0.0
     d_fric = 0.0
     d_cont = 0.0
     w_bound = 0.0
+    # particle i's internal force is res[i] - res[i-1]; res[n-1] = 0 (no segment above)
     prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
     prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
     for ii in range(n - awake):
         i = ii + awake
-        if i < n - 1:
-            rx = w[W_RES_X, i]
-            ry = w[W_RES_Y, i]
-        else:
-            rx = 0.0
-            ry = 0.0
-        a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, p[P_LAMBDA], m,
-                             ground, p[P_KC], p[P_CN], p[P_MU_F], model, dt, gap, t)
+        rx = w[W_RES_X, i]
+        ry = w[W_RES_Y, i]
+        a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m,
+                             ground, k_c, c_n, mu_f, model, dt)
         prev_x = rx
         prev_y = ry
-        d_num += a
-        d_fric += b
-        d_cont += c
-        w_bound += d
+        d_num = _plus(d_num, a)
+        d_fric = _plus(d_fric, b)
+        d_cont = _plus(d_cont, c)
+        w_bound = _plus(w_bound, d)
     return d_num, d_fric, d_cont, w_bound
 
 
@@ -284,14 +332,19 @@ def advance(s, p, nsteps, sleep=None):
     the sleeping code from the first (with it the loops start at a run-time index, ~10 %
     slower per particle-step, measured): see :func:`sleep_arg`.
 
-    Per step: segment resultants (axial + bending, from the old state), then one pass that
-    gathers each particle's force, adds gravity, ground and friction, and moves it.
+    Per step: segment resultants (axial + bending, from the old state), the touchdowns
+    (if any), then one pass that gathers each particle's force, adds gravity, ground and
+    friction, and moves it.
 
     Returns FULL, before the step, when a fed particle might not fit: grow and call again.
     """
     dt = p[P_DT]
     feeding = p[P_FEED] > 0.0
     w = s.work
+    # rows of two: the compiler then knows particle i's x and y are at 2i and 2i+1, and
+    # that the particle loops' loads and stores do not overlap (so it vectorises them)
+    if s.pos.shape[1] != 2 or s.vel.shape[1] != 2:
+        raise ValueError("positions and velocities must be (capacity, 2)")
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
