@@ -37,12 +37,12 @@ from sheetfold.state import A_FED, C_ASLEEP  # noqa: E402
 
 #: The accuracy contract's cases: (example, overrides).  Fed lengths long enough for the
 #: reference to reach its steady folds (the clamped feed's start-up needs ~50 l_c at
-#: V0 = 0.5 sqrt(gH); point contact: ~30 folds).
+#: V0 = 0.5 sqrt(gH)); point contact ~65 folds, as its folds scatter by +-10 %.
 CASES = {
     "quasistatic": ("quasistatic.toml", []),
     "dynamic": ("dynamic.toml", ["run.fed_length_lc=100", "run.frames=1200"]),
-    "point_contact": ("dynamic.toml", ["feed.froude=2.0", "run.fed_length_lc=80",
-                                       "run.frames=1600"]),
+    "point_contact": ("dynamic.toml", ["feed.froude=2.0", "run.fed_length_lc=160",
+                                       "run.frames=3200"]),
     "viscous": ("dynamic.toml", ["sheet.viscosity_ratio=7.4", "run.fed_length_lc=100",
                                  "run.frames=1200"]),
 }
@@ -56,10 +56,21 @@ METRICS = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
 
 
 def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> dict:
-    """One case with one method: cost, fold metrics, energy closure."""
+    """One case with one method: cost, fold metrics, energy closure.
+
+    Folds as the paper studies count them (``fold_definition = "alternating"``,
+    :func:`sheetfold.studies.reproduce.refold`): a loop that touches down, lifts off and
+    lands again on the same side is one fold, not two (the touchdown count is kept too).
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        return _run_case(case, method, cases, Path(out or tmp) / f"{case}_{method}")
+
+
+def _run_case(case: str, method: str, cases, folder: Path) -> dict:
     from sheetfold import config, simulate
     from sheetfold.analysis.folds import summarise_run
     from sheetfold.integrators import METHODS
+    from sheetfold.studies.reproduce import refold
 
     toml, overrides = cases[case]
     problem = config.load(ROOT / "examples" / toml, [*overrides, f'numerics.method="{method}"'])
@@ -69,12 +80,12 @@ def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> di
         walls.append((time.perf_counter(), float(state.acc[A_FED]), state.n))
 
     t0 = time.perf_counter()
-    res = simulate(problem, out / f"{case}_{method}" if out else None, analyse=summarise_run,
-                   on_frame=on_frame)
+    res = simulate(problem, folder, analyse=summarise_run, on_frame=on_frame)
     total = time.perf_counter() - t0
     s = res.summary
-    folds = s["folds"].get("list", [])
-    late = folds[len(folds) // 2:] if len(folds) >= 2 else folds
+    folds, steady = refold(folder)
+    complete = [f for f in folds if f.get("complete") and f.get("index", 0) >= 1]
+    late = complete[len(complete) // 2:]  # the second half of the complete folds
     row = {"case": case, "method": method, "method_class": METHODS[method].name,
            "overrides": overrides, "total_wall_seconds": total,
            **{k: s["stats"][k] for k in ("ns_per_particle_step", "wall_seconds_per_simulated_second",
@@ -85,8 +96,12 @@ def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> di
                                                / s["energy"]["input_total"]),
            "touchdowns": s["folds"]["touchdowns"],
            "folds": [{k: f.get(k) for k in (*METRICS, "morphology", "side")} for f in folds],
-           "steady": {k: (s.get("steady") or {}).get(k) for k in
+           "fold_definition": "alternating",
+           "steady": {k: steady.get(k) for k in
                       ("reached", "steady_from_fold", "n_folds", *METRICS, "morphology")},
+           "steady_touchdown": {k: (s.get("steady") or {}).get(k) for k in
+                                ("reached", "steady_from_fold", "n_folds", *METRICS,
+                                 "morphology")},
            "late": {"n": len(late)}}
     for k in METRICS:
         v = np.array([f[k] for f in late], float)
@@ -107,7 +122,8 @@ def run_contract(methods=METHOD_NAMES, cases=CASES, out: Path | None = None,
     for case in cases:
         for method in methods:
             old = (reuse or {}).get((case, method))
-            if old is not None and old["overrides"] == cases[case][1]:
+            if (old is not None and old["overrides"] == cases[case][1]
+                    and old.get("fold_definition") == "alternating"):
                 rows.append({**old, "reused": True})
                 log(f"{case:14s} {method:16s} reused from an earlier run")
                 continue
@@ -309,10 +325,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-growth", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, default=ROOT / "bench" / "results" / "methods.json")
-    ap.add_argument("--reuse", type=Path, default=None, metavar="JSON",
+    ap.add_argument("--reuse", type=Path, action="append", default=[], metavar="JSON",
                     help="take the rows of these methods (--reuse-methods) from an earlier "
-                         "run's JSON where its overrides match (the reference's take ~1 h)")
-    ap.add_argument("--reuse-methods", default="reference")
+                         "run's JSON where the case's overrides match (the reference's take "
+                         "~40 min); repeatable, the first match wins")
+    ap.add_argument("--reuse-methods", default="reference",
+                    help='comma-separated, or "all"')
     args = ap.parse_args(argv)
     cases = QUICK if args.quick else CASES
     if args.cases:
@@ -327,11 +345,13 @@ def main(argv: list[str] | None = None) -> int:
     result = {"benchmark": "methods", "machine": machine(), "quick": args.quick,
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "cases": [], "sweep": None,
               "growth": None}
-    reuse = None
-    if args.reuse:
-        keep = set(args.reuse_methods.split(","))
-        reuse = {(r["case"], r["method"]): r for r in json.loads(args.reuse.read_text())["cases"]
-                 if r["method"] in keep}
+    reuse: dict = {}
+    for path in args.reuse:
+        earlier = json.loads(path.read_text())
+        for r in earlier["cases"]:
+            if args.reuse_methods == "all" or r["method"] in args.reuse_methods.split(","):
+                r.setdefault("run_started", earlier.get("started"))
+                reuse.setdefault((r["case"], r["method"]), r)
     result["cases"] = run_contract(methods, cases, reuse=reuse)
     for m in set(methods) - {"reference"}:
         result.setdefault("agreement", {})[m] = compare(result["cases"], m)
