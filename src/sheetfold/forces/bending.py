@@ -46,15 +46,17 @@ def angle(sin_theta, cos_theta):
     """The angle theta in [-pi, pi] from its sine and cosine (a unit vector).
 
     Half-angle form theta = 2 atan(z), z = sin / (1 + cos) = tan(theta / 2), with
-    atan(z) = sign(z) pi/2 - atan(1/z) for |z| > 1 (bends beyond 90 deg).  Written with
-    selects only, so the compiler can vectorise the bending loop; agrees with math.atan2
-    to 4e-8 rad (tested), several times cheaper.
+    atan(z) = sign(z) pi/2 - atan(1/z) for |z| > 1 (bends beyond 90 deg); 1/z is taken as
+    (1 + cos) / sin, so either way it costs one division (the bending loop's bottleneck).
+    Written with selects only, so the compiler can vectorise the bending loop; agrees with
+    math.atan2 to 4e-8 rad (tested), several times cheaper.
     """
-    z = sin_theta / (1.0 + cos_theta)
-    big = abs(z) > 1.0
-    a = _atan_unit(1.0 / z if big else z)
+    den = 1.0 + cos_theta
+    big = abs(sin_theta) > abs(den)  # |z| > 1
+    r = den / sin_theta if big else sin_theta / den  # 1/z or z: the same sign as z
+    a = _atan_unit(r)
     if big:
-        a = math.copysign(0.5 * math.pi, z) - a
+        a = math.copysign(0.5 * math.pi, r) - a
     return 2.0 * a
 
 

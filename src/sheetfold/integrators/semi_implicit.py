@@ -159,16 +159,9 @@ def _log_landing(s, i, t, gap):
 def _landings(s, awake, n, t, gap):
     """Log the particles of ``awake .. n-1`` that touch the ground for the first time.
 
-    Run before the move (the test is on the step's start positions).  A particle lands
-    once, so a cheap count that the compiler vectorises finds whether there is any, and
-    the logging loop, in particle order, runs in the rare steps where there is.
+    Run before the move (the test is on the step's start positions), and only in the
+    rare steps where the move before left such a particle (a particle lands once).
     """
-    due = 0
-    for ii in range(n - awake):
-        i = ii + awake
-        due += (s.pos[i, 1] < 0.0) & ((s.flags[i] & LANDED) == 0)
-    if due == 0:
-        return
     for ii in range(n - awake):
         i = ii + awake
         if s.pos[i, 1] < 0.0 and not (s.flags[i] & LANDED):
@@ -179,7 +172,8 @@ def _landings(s, awake, n, t, gap):
 def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt):
     """Move particle i under the force (fx, fy); returns its ledger increments.
 
-    (numerical damping, friction, contact damping dissipation, boundary work)
+    (numerical damping, friction, contact damping dissipation, boundary work) and whether
+    it ends the step below the ground, not yet landed (its landing is logged next step).
     Written with selects, no branches: the update loop vectorises.  A particle off the
     ground gets f_n = 0 and so no friction; a held component keeps its velocity, and the
     constraint force -F does the work ``-F v dt`` instead of the dampings.
@@ -206,7 +200,8 @@ def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt):
     s.vel[i, 1] = vy_new
     s.pos[i, 0] += vx_new * dt
     s.pos[i, 1] += vy_new * dt
-    return d_num, d_fric, d_cont, w_bound
+    lands = ground & (s.pos[i, 1] < 0.0) & ((fl & LANDED) == 0)
+    return d_num, d_fric, d_cont, w_bound, lands
 
 
 # rows of the scratch array ``state.work``
@@ -290,7 +285,8 @@ def internal_forces(pos, vel, p):
 def _move(s, p, awake, n, t):
     """Move particles awake .. n-1 under their resultants, gravity, ground and friction.
 
-    Returns the step's (numerical damping, friction, contact damping, boundary work).
+    Returns the step's (numerical damping, friction, contact damping, boundary work) and
+    the number of particles whose landing is due at the start of the next step.
     """
     w = s.work
     dt = p[P_DT]
@@ -300,12 +296,11 @@ def _move(s, p, awake, n, t):
     ground = p[P_GROUND] > 0.0
     model = int(p[P_FRICTION_MODEL])
     lam, k_c, c_n, mu_f = p[P_LAMBDA], p[P_KC], p[P_CN], p[P_MU_F]
-    if ground:
-        _landings(s, awake, n, t, int(p[P_TOUCH_GAP]))
     d_num = 0.0
     d_fric = 0.0
     d_cont = 0.0
     w_bound = 0.0
+    landings = 0
     # particle i's internal force is res[i] - res[i-1]; res[n-1] = 0 (no segment above)
     prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
     prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
@@ -313,7 +308,7 @@ def _move(s, p, awake, n, t):
         i = ii + awake
         rx = w[W_RES_X, i]
         ry = w[W_RES_Y, i]
-        a, b, c, d = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m,
+        a, b, c, d, lands = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m,
                              ground, k_c, c_n, mu_f, model, dt)
         prev_x = rx
         prev_y = ry
@@ -321,7 +316,8 @@ def _move(s, p, awake, n, t):
         d_fric = _plus(d_fric, b)
         d_cont = _plus(d_cont, c)
         w_bound = _plus(w_bound, d)
-    return d_num, d_fric, d_cont, w_bound
+        landings += lands
+    return d_num, d_fric, d_cont, w_bound, landings
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
@@ -345,6 +341,9 @@ def advance(s, p, nsteps, sleep=None):
     # that the particle loops' loads and stores do not overlap (so it vectorises them)
     if s.pos.shape[1] != 2 or s.vel.shape[1] != 2:
         raise ValueError("positions and velocities must be (capacity, 2)")
+    ground = p[P_GROUND] > 0.0
+    gap = int(p[P_TOUCH_GAP])
+    landing_due = True  # the state is new to this call: look for landings at once
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
@@ -355,7 +354,10 @@ def advance(s, p, nsteps, sleep=None):
         if sleep is not None:
             awake = s.counts[C_ASLEEP]
         d_axial, d_bend, max_angle = _resultants(s.pos, s.vel, n, p, w, awake)
-        d_num, d_fric, d_cont, w_bound = _move(s, p, awake, n, t)
+        if ground and landing_due:
+            _landings(s, awake, n, t, gap)
+        d_num, d_fric, d_cont, w_bound, landings = _move(s, p, awake, n, t)
+        landing_due = landings > 0
         s.acc[A_D_AXIAL] += d_axial * dt
         s.acc[A_D_BENDING] += d_bend * dt
         if max_angle > s.acc[A_MAX_ANGLE]:
@@ -371,6 +373,8 @@ def advance(s, p, nsteps, sleep=None):
             _insert_if_due(s, p)
         if sleep is not None:
             sleeping.after_step(s, p)
+            if s.counts[C_ASLEEP] < awake:
+                landing_due = True  # the woken particles were not moved in this step
     return OK
 
 
