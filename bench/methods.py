@@ -84,8 +84,11 @@ def _run_case(case: str, method: str, cases, folder: Path) -> dict:
     total = time.perf_counter() - t0
     s = res.summary
     folds, steady = refold(folder)
+    # the second half of the complete folds after the start-up one; the quasistatic case
+    # has only that first fold (the paper's Figs. 2-3), which is then the one compared
     complete = [f for f in folds if f.get("complete") and f.get("index", 0) >= 1]
-    late = complete[len(complete) // 2:]  # the second half of the complete folds
+    complete = complete or [f for f in folds if f.get("complete")] or folds[:1]
+    late = complete[len(complete) // 2:]
     row = {"case": case, "method": method, "method_class": METHODS[method].name,
            "overrides": overrides, "total_wall_seconds": total,
            **{k: s["stats"][k] for k in ("ns_per_particle_step", "wall_seconds_per_simulated_second",
