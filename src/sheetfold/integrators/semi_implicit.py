@@ -178,12 +178,14 @@ def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt):
     ground gets f_n = 0 and so no friction; a held component keeps its velocity, and the
     constraint force -F does the work ``-F v dt`` instead of the dampings.
     """
+    x = s.pos[i, 0]  # x and y loaded together: one vector load for both
+    y = s.pos[i, 1]
     vx = s.vel[i, 0]
     vy = s.vel[i, 1]
     fl = s.flags[i]
     held_x = (fl & HELD_X) != 0
     held_y = (fl & HELD_Y) != 0
-    f_n, f_dash = contact.normal_force(s.pos[i, 1], vy, k_c, c_n) if ground else (0.0, 0.0)
+    f_n, f_dash = contact.normal_force(y, vy, k_c, c_n) if ground else (0.0, 0.0)
     fy += f_n
     trial = (1.0 - lam) * vx + fx / m * dt
     ff = contact.friction_force(f_n, trial, m, dt, mu_f, model)
@@ -198,23 +200,23 @@ def _update(s, i, fx, fy, lam, m, ground, k_c, c_n, mu_f, model, dt):
     w_bound = -((fx * vx * dt if held_x else 0.0) + (fy * vy * dt if held_y else 0.0))
     s.vel[i, 0] = vx_new
     s.vel[i, 1] = vy_new
-    s.pos[i, 0] += vx_new * dt
-    s.pos[i, 1] += vy_new * dt
-    lands = ground & (s.pos[i, 1] < 0.0) & ((fl & LANDED) == 0)
+    y_new = y + vy_new * dt
+    s.pos[i, 0] = x + vx_new * dt
+    s.pos[i, 1] = y_new
+    lands = ground & (y_new < 0.0) & ((fl & LANDED) == 0)
     return d_num, d_fric, d_cont, w_bound, lands
 
 
-# rows of the scratch array ``state.work``
-W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_LOW, W_SHEAR_HIGH, W_RES_X, W_RES_Y = range(8)
+# rows of the scratch array ``state.work`` (of its WORK_ROWS, the last two are unused)
+W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_TOP, W_SHEAR_BOTTOM = range(6)
+N_ROWS = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _resultants(pos, vel, n, p, w, awake=0):
-    """Each segment's resultant internal force (tension along it, shear across it).
+    """Each segment's tension and shear, in the rows of ``w`` (see :func:`_resultant`).
 
-    ``w[W_RES_*, j]`` is the force segment j exerts on particle j; it exerts minus that on
-    particle j+1, so particle i's internal force is ``res[i] - res[i-1]``.  Three loops
-    with independent iterations (segments, bending elements, resultants) over contiguous
+    Two loops with independent iterations (segments, bending elements) over contiguous
     rows: no store-to-load chain between iterations, and the compiler vectorises them.
     Only what acts on particles ``awake ..`` is evaluated (the others are asleep).
     Returns (axial damping power, bending damping power, largest |theta|).
@@ -237,47 +239,54 @@ def _resultants(pos, vel, n, p, w, awake=0):
         w[W_INV_L, j] = inv
         w[W_TENSION, j] = tension
         d_axial = _plus(d_axial, pw)
-    # element j's shear on segment j-1 (its lower arm) and on segment j (its upper arm)
-    w[W_SHEAR_LOW, 0] = 0.0
-    w[W_SHEAR_HIGH, 0] = 0.0
-    w[W_SHEAR_LOW, n - 1] = 0.0
-    w[W_SHEAR_HIGH, n - 1] = 0.0
+    # a zero "segment" n-1 above the top particle, so that its resultant is zero
+    for row in (W_EX, W_EY, W_TENSION, W_SHEAR_TOP, W_SHEAR_BOTTOM):
+        w[row, n - 1] = 0.0
+    # no element below segment 0 or above segment n-2
+    w[W_SHEAR_BOTTOM, 0] = 0.0
+    if n >= 2:
+        w[W_SHEAR_TOP, n - 2] = 0.0
     lo = max(awake - 1, 1)
     for jj in range(n - 1 - lo):
         j = jj + lo
         s1, s2, pw, angle = bending.element(vel, j, w[W_EX, j - 1], w[W_EY, j - 1],
                                             w[W_INV_L, j - 1], w[W_EX, j], w[W_EY, j],
                                             w[W_INV_L, j], inv_a0, k_b, c_b, paper_form)
-        w[W_SHEAR_LOW, j] = s1
-        w[W_SHEAR_HIGH, j] = s2
+        w[W_SHEAR_TOP, j - 1] = s1  # element j is at the top of segment j-1 (its lower arm)
+        w[W_SHEAR_BOTTOM, j] = s2  # and at the bottom of segment j
         d_bend = _plus(d_bend, pw)
         max_angle = _larger(max_angle, angle)
-    lo = max(awake - 1, 0)
-    for jj in range(n - 1 - lo):
-        j = jj + lo
-        # segment j: element j+1 pushes its lower end (s1), element j its upper end (s2)
-        shear = w[W_SHEAR_LOW, j + 1] - w[W_SHEAR_HIGH, j]
-        w[W_RES_X, j] = w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j]
-        w[W_RES_Y, j] = w[W_TENSION, j] * w[W_EY, j] - shear * w[W_EX, j]
-    w[W_RES_X, n - 1] = 0.0  # no segment above the top particle
-    w[W_RES_Y, n - 1] = 0.0
     return d_axial, d_bend, max_angle
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _resultant(w, j):
+    """The force segment j exerts on particle j (on particle j+1: minus that).
+
+    Its tension along it, and across it the shear put in by the bending elements at its
+    ends; particle i's internal force is ``res[i] - res[i-1]`` (``res[n-1] = 0``).
+    Evaluated in the update loop, where it is needed (no loop and rows of its own).
+    """
+    shear = w[W_SHEAR_TOP, j] - w[W_SHEAR_BOTTOM, j]
+    return (w[W_TENSION, j] * w[W_EX, j] + shear * w[W_EY, j],
+            w[W_TENSION, j] * w[W_EY, j] - shear * w[W_EX, j])
 
 
 @njit(cache=True, error_model="numpy")
 def internal_forces(pos, vel, p):
     """Axial + bending forces on each particle (the kernel's own evaluation; for tests)."""
     n = pos.shape[0]
-    w = np.zeros((8, n))
+    w = np.zeros((N_ROWS, n))
     out = np.zeros((n, 2))
     powers = _resultants(pos, vel, n, p, w)
     for i in range(n):
-        if i < n - 1:
-            out[i, 0] += w[W_RES_X, i]
-            out[i, 1] += w[W_RES_Y, i]
+        rx, ry = _resultant(w, i)
+        out[i, 0] += rx
+        out[i, 1] += ry
         if i > 0:
-            out[i, 0] -= w[W_RES_X, i - 1]
-            out[i, 1] -= w[W_RES_Y, i - 1]
+            rx, ry = _resultant(w, i - 1)
+            out[i, 0] -= rx
+            out[i, 1] -= ry
     return out, powers[0], powers[1]
 
 
@@ -301,13 +310,11 @@ def _move(s, p, awake, n, t):
     d_cont = 0.0
     w_bound = 0.0
     landings = 0
-    # particle i's internal force is res[i] - res[i-1]; res[n-1] = 0 (no segment above)
-    prev_x = w[W_RES_X, awake - 1] if awake > 0 else 0.0
-    prev_y = w[W_RES_Y, awake - 1] if awake > 0 else 0.0
+    # particle i's internal force is res[i] - res[i-1]
+    prev_x, prev_y = _resultant(w, awake - 1) if awake > 0 else (0.0, 0.0)
     for ii in range(n - awake):
         i = ii + awake
-        rx = w[W_RES_X, i]
-        ry = w[W_RES_Y, i]
+        rx, ry = _resultant(w, i)
         a, b, c, d, lands = _update(s, i, rx - prev_x + pull, ry - prev_y - weight, lam, m,
                              ground, k_c, c_n, mu_f, model, dt)
         prev_x = rx
