@@ -16,10 +16,13 @@ output frames.  Energy ledger per step (v_bar = (v_old + v_new) / 2):
 With these, kinetic energy changes exactly by the work of all forces over the step, so the
 budget closes up to the O(dt) error of the conservative forces.
 
-Speed: every per-step loop over particles or elements is free of branches and of
-dependences between iterations, so the compiler vectorises it; the ledger sums are
-vectorised reductions (partial sums: the ledger's round-off differs from a sequential
-sum's, the motion does not), and the rare touchdown logging runs in a loop of its own.
+Speed: a step is three loops, over segments, bending elements and particles (the update,
+which also sums each segment's tension and shear into its resultant).  Each is free of
+branches and of dependences between iterations, so the compiler vectorises it; the
+ledger sums are vectorised reductions (partial sums: the ledger's round-off differs from
+a sequential sum's, the motion does not).  Touchdowns are logged by a scalar loop of
+their own, run only in the steps after a move that left a not yet landed particle below
+the ground.
 """
 
 from __future__ import annotations
@@ -335,9 +338,9 @@ def advance(s, p, nsteps, sleep=None):
     the sleeping code from the first (with it the loops start at a run-time index, ~10 %
     slower per particle-step, measured): see :func:`sleep_arg`.
 
-    Per step: segment resultants (axial + bending, from the old state), the touchdowns
-    (if any), then one pass that gathers each particle's force, adds gravity, ground and
-    friction, and moves it.
+    Per step: segment tensions and bending shears (from the old state), the touchdowns
+    (if any are due), then one pass that gathers each particle's force, adds gravity,
+    ground and friction, and moves it.
 
     Returns FULL, before the step, when a fed particle might not fit: grow and call again.
     """
