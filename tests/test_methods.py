@@ -29,7 +29,8 @@ A0 = 0.004
 
 
 def test_fast_names_a_stiff_method():
-    assert METHODS["fast"] is METHODS["implicit-verlet"]
+    # the only one within 2 % of the reference on all four contract cases (bench/methods.py)
+    assert METHODS["fast"] is METHODS["implicit-midpoint"]
     for name in STIFF:
         m = METHODS[name]
         assert m.name == name and m.order in (1, 2)
@@ -326,10 +327,10 @@ def test_short_dynamic_run_agrees_with_the_reference(short_reference, method, to
 @pytest.mark.slow
 def test_accuracy_contract_against_the_reference(tmp_path):
     """The 4 cases of bench/methods.py (quasistatic, dynamic, point contact, high viscosity):
-    fast's fold metrics within 2% of the reference's, or, where the folding is irregular,
-    within 2 combined standard errors of the late-fold means; the same morphology.
+    fast's steady l_f, w_f, h_f within 2% of the reference's (the issue's contract; folds
+    counted as the studies count them), the same morphology.
 
-    Runs the reference too: ~30 min on 2 cores.
+    Runs the reference too: ~40 min on 2 cores.
     """
     import importlib.util
 
@@ -338,7 +339,7 @@ def test_accuracy_contract_against_the_reference(tmp_path):
     spec.loader.exec_module(bench)
     rows = bench.run_contract(["reference", "fast"])
     (tmp_path / "contract.json").write_text(json.dumps(rows, indent=1, default=float))
-    failures = bench.contract_failures(rows, "fast", tol=0.02, sigmas=2.0)
+    failures = bench.contract_failures(rows, "fast", tol=0.02, sigmas=0.0)
     assert not failures, failures
 
 

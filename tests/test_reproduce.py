@@ -228,8 +228,9 @@ def test_settings_presets_and_overrides():
 def test_method_resolution():
     from sheetfold.integrators import METHODS
 
-    want = "fast" if "fast" in METHODS else "reference"
-    assert rp.resolve_method("auto") == want
+    # the studies' integrator, not whatever "fast" names: the committed results stay valid
+    assert rp.resolve_method("auto") == rp.STUDY_METHOD == "implicit-verlet"
+    assert METHODS[rp.STUDY_METHOD].name == "implicit-verlet"
     assert rp.resolve_method("reference") == "reference"
     with pytest.raises(Exception, match="method"):
         rp.resolve_method("no-such-method")

@@ -5,9 +5,14 @@ round-off) the awake sheet sees a fixed end whether the sheet behind is integrat
 so with sleeping on and off the fold metrics and the awake particles' positions agree to
 round-off as long as the stuck run stays stuck.
 
-* ``fast``: 1e-6 relative on l_f, w_f, h_f and 1e-5 l_c on the awake positions, far above
-  the round-off growth over this run (measured ~1e-7 relative, ~3e-6 l_c) and far below any
-  physical change (a stuck run slipping by one a0 would move the fold by 0.1 l_c).
+* implicit methods: 1e-5 relative on l_f, w_f, h_f and 1e-3 l_c (1 % of a0) on the awake
+  positions (measured 3e-6 l_c with implicit-verlet, 3e-4 l_c with implicit-midpoint at
+  the flapping top of the sheet, where a timing difference shows most).
+  Their stage solves the axial springs of the whole chain before friction holds the stuck
+  particles, so the frozen sheet still differs by a tiny axial coupling (measured: 1e-7
+  relative with implicit-verlet, 1.3e-6 with implicit-midpoint = fast, which damps it
+  least); far below any physical change (a stuck run slipping by one a0 would move the fold
+  by 0.1 l_c).
 * ``reference``: its explicit contact lets each touchdown's impact slide the whole landed
   sheet by ~1e-7 m (measured on particle 0 with sleeping off, k_c = 10 k_a); a frozen
   sheet does not slide, so the folds differ by ~1e-4 relative (measured).  Tolerance 1e-3:
@@ -39,7 +44,8 @@ def _pair(method: str, extra: list[str]):
 
 
 @pytest.mark.parametrize("method,extra,rel", [
-    ("fast", [], 1e-6),
+    ("fast", [], 1e-5),
+    ("implicit-verlet", [], 1e-5),
     # the reference with a softer ground (k_c = 10 k_a) and coarser a0, so its dt is ~2 us
     ("reference", ["numerics.contact_stiffness_factor=10", "numerics.spacing_lc=0.13"], 1e-3),
 ])
@@ -56,10 +62,10 @@ def test_sleeping_leaves_folds_unchanged(method, extra, rel):
         for k in METRICS:
             assert b[k] == pytest.approx(a[k], rel=rel), k
         assert a["morphology"] == b["morphology"]
-    if method == "fast":
+    if method != "reference":
         l_c = problem.derived.gravitobending_length
         moved = np.abs(on.positions - off.positions).max(axis=1)
-        assert moved[asleep:].max() < 1e-5 * l_c
+        assert moved[asleep:].max() < 1e-3 * l_c
     # the ledger stays closed: what sleeping removed is booked
     e_on, e_off = on.summary["energy"], off.summary["energy"]
     assert e_on["dissipated_sleeping"] >= 0.0

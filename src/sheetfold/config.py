@@ -35,7 +35,7 @@ KEYS: dict[str, dict[str, tuple[str, Any, str]]] = {
     },
     "numerics": {
         "method": ("-", "reference", "time integrator: reference (the paper's), implicit-euler, "
-                   "implicit-verlet (= fast), implicit-midpoint (docs/methods.md)"),
+                   "implicit-verlet, implicit-midpoint (= fast) (docs/methods.md)"),
         "dt": ("s", "auto", "time step, or \"auto\" (0.5 x the stability limit)"),
         "spacing_lc": ("-", 0.1, "particle spacing a0 / l_c (or n_particles, spacing)"),
         "n_particles": ("-", None, "initial particle count N, a0 = H / (N - 1)"),

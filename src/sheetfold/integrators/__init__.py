@@ -15,7 +15,8 @@ METHODS = {
     "implicit-euler": ImplicitEuler,
     "implicit-midpoint": ImplicitMidpoint,
     "implicit-verlet": ImplicitVerlet,
-    "fast": ImplicitVerlet,  # the fastest method that meets the accuracy contract (docs/methods.md)
+    # the fastest method that meets the accuracy contract (docs/methods.md, "Choosing fast")
+    "fast": ImplicitMidpoint,
 }
 
 __all__ = ["METHODS", "SemiImplicitEuler"]

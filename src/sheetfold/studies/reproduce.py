@@ -5,7 +5,7 @@
         [--cache DIR]          # where the simulation cases live (default runs/reproduce)
         [--preset full|quick]  # full: the settings of REPRODUCTION.md; quick: tiny, for tests
         [--set KEY=VALUE ...]  # a study setting (TOML value), or NAME.KEY=VALUE for one study
-        [--method M]           # = --set method=M (auto: "fast" if it exists, else "reference")
+        [--method M]           # = --set method=M (auto: STUDY_METHOD, implicit-verlet)
         [--workers N]          # case processes (default 1)
         [--dry-run]            # list each study's cases, done or not, and the estimated time
     sheetfold reproduce --list             # the studies and their settings
@@ -58,12 +58,19 @@ SHEET = {"youngs_modulus": 300e6, "thickness": 100e-6, "density": 400.0}
 
 # ----------------------------------------------------------------------------- helpers
 
+#: The integrator of ``method = "auto"``.  The studies were run with implicit-verlet: it
+#: agrees with the reference on the dynamic case within 2 % (results/dynamic.json checks
+#: it), it costs the same per step as implicit-midpoint (= ``fast``, docs/methods.md) and
+#: is stable up to twice the step, which the coarse ``quick`` preset needs.
+STUDY_METHOD = "implicit-verlet"
+
+
 def resolve_method(requested: str) -> str:
-    """``auto``: the fast method when the package has one, else the paper's reference."""
+    """``auto``: :data:`STUDY_METHOD` when the package has it, else the paper's reference."""
     from ..integrators import METHODS
 
     if requested == "auto":
-        return "fast" if "fast" in METHODS else "reference"
+        return STUDY_METHOD if STUDY_METHOD in METHODS else "reference"
     if requested not in METHODS:
         raise ParameterError("method", requested, "auto or one of " + ", ".join(METHODS))
     return requested
