@@ -316,6 +316,21 @@ def tables(result: dict) -> str:
                 cells.append("-" if rel is None else f"{100 * rel:+.1f}% (±{100 * sem:.1f}%)")
             out += (f"| {c['case']} | {' | '.join(cells)} | "
                     f"{'same' if c['morphology'][0] == c['morphology'][1] else c['morphology']} |\n")
+    growth = result.get("growth") or {}
+    if growth.get("vs_fed_length"):
+        out += "\n\nCost vs fed length (dynamic case, fast, 100 l_c):\n\n" \
+               "| sleeping | total wall [s] | wall s / sim s | asleep at the end |\n|---|---|---|---|\n"
+        for name, g in growth["vs_fed_length"].items():
+            out += (f"| {'on' if name == 'sleeping' else 'off'} | {g['total_wall_seconds']:.1f} | "
+                    f"{g['wall_seconds_per_simulated_second']:.3g} | "
+                    f"{g['particles_asleep_end']} of {g['n_particles_end']} |\n")
+    if growth.get("vs_spacing"):
+        out += "\nCost vs a0 (dynamic case, fast, 12 l_c):\n\n| a0 / l_c | dt [s] | N final | " \
+               "ns / particle-step | wall s / sim s | total wall [s] |\n|---|---|---|---|---|---|\n"
+        for v in growth["vs_spacing"]:
+            out += (f"| {v['spacing_lc']:g} | {v['dt']:.2e} | {v['n_particles']} | "
+                    f"{v['ns_per_particle_step']:.0f} | {v['wall_seconds_per_simulated_second']:.3g} | "
+                    f"{v['total_wall_seconds']:.2f} |\n")
     return out
 
 
