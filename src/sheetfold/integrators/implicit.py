@@ -55,13 +55,10 @@ from numba import njit
 
 from ..forces import axial, bending, contact
 from ..params import Derived, stability_limit
-from ..state import (A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
-                     A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_ASLEEP, C_N, C_STEPS, C_TOP_LANDED,
-                     C_TOUCHDOWNS, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_CA, P_CN, P_DT,
-                     P_BENDING_PAPER, P_CB, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND,
-                     P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
-from . import sleeping
-from .semi_implicit import _insert_if_due, move_feed, sleep_arg
+from ..state import (A_TIME, C_ASLEEP, C_N, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_BENDING_PAPER,
+                     P_CA, P_CB, P_CN, P_DT, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND, P_GX, P_KA,
+                     P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
+from .semi_implicit import _log_landing, book, finish_step, move_feed, sleep_arg
 
 
 EULER = 0
@@ -85,21 +82,6 @@ _PX, _PY = 23, 24  # predictor positions x + alpha dt v1
 _YE = 25  # contact predictor y + dt v1_y
 _KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
 N_SCRATCH = 27
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _log_landing(s, i, t, gap):
-    """Mark particle i landed and log a touchdown, by the reference kernel's rule."""
-    s.flags[i] = s.flags[i] | LANDED
-    top_landed = s.counts[C_TOP_LANDED]
-    if i > top_landed + gap:
-        k = s.counts[C_TOUCHDOWNS]
-        if k < s.events.shape[0]:
-            s.events[k, 0] = t
-            s.events[k, 1] = i
-        s.counts[C_TOUCHDOWNS] = k + 1
-    if i > top_landed:
-        s.counts[C_TOP_LANDED] = i
 
 
 # rows of the bending scratch (quantity-major: each loop streams contiguous rows)
@@ -572,21 +554,8 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake)
             w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
             d_bend = 0.5 * (d_bend + d_bend2)
-        s.acc[A_D_AXIAL] += d_axial
-        s.acc[A_D_BENDING] += d_bend * dt
-        if max_angle > s.acc[A_MAX_ANGLE]:
-            s.acc[A_MAX_ANGLE] = max_angle
-        s.acc[A_D_NUMERICAL] += d_num - err
-        s.acc[A_D_FRICTION] += d_fric
-        s.acc[A_D_CONTACT] += d_cont
-        s.acc[A_W_BOUNDARY] += w_bound
-        s.acc[A_TIME] = t + dt
-        s.counts[C_STEPS] += 1
-        if feeding:
-            s.acc[A_FED] += v_feed * dt
-            _insert_if_due(s, p)
-        if sleep is not None:
-            sleeping.after_step(s, p)
+        book(s, d_axial, d_bend * dt, max_angle, d_num - err, d_fric, d_cont, w_bound)
+        finish_step(s, p, t, v_feed, sleep)
     return OK
 
 

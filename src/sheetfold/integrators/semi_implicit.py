@@ -143,6 +143,34 @@ def _larger(typingctx, a, b):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def book(s, d_axial, d_bend, max_angle, d_num, d_fric, d_cont, w_bound):
+    """Add a step's ledger increments (J) and its largest bending angle to ``s.acc``
+    (every method)."""
+    s.acc[A_D_AXIAL] += d_axial
+    s.acc[A_D_BENDING] += d_bend
+    if max_angle > s.acc[A_MAX_ANGLE]:
+        s.acc[A_MAX_ANGLE] = max_angle
+    s.acc[A_D_NUMERICAL] += d_num
+    s.acc[A_D_FRICTION] += d_fric
+    s.acc[A_D_CONTACT] += d_cont
+    s.acc[A_W_BOUNDARY] += w_bound
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def finish_step(s, p, t, v_feed, sleep):
+    """The end of a step of every method: the clock, the fed length and the insertion of a
+    fed particle, the sleep boundary (``sleep``: None or True, as in :func:`advance`)."""
+    dt = p[P_DT]
+    s.acc[A_TIME] = t + dt
+    s.counts[C_STEPS] += 1
+    if p[P_FEED] > 0.0:
+        s.acc[A_FED] += v_feed * dt
+        _insert_if_due(s, p)
+    if sleep is not None:
+        sleeping.after_step(s, p)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _log_landing(s, i, t, gap):
     """Mark particle i landed; a touchdown is logged if it lands more than ``gap``
     particles above the highest landed one (a new fold, not the sheet's own contact)."""
@@ -368,23 +396,10 @@ def advance(s, p, nsteps, sleep=None):
             _landings(s, awake, n, t, gap)
         d_num, d_fric, d_cont, w_bound, landings = _move(s, p, awake, n, t)
         landing_due = landings > 0
-        s.acc[A_D_AXIAL] += d_axial * dt
-        s.acc[A_D_BENDING] += d_bend * dt
-        if max_angle > s.acc[A_MAX_ANGLE]:
-            s.acc[A_MAX_ANGLE] = max_angle
-        s.acc[A_D_NUMERICAL] += d_num
-        s.acc[A_D_FRICTION] += d_fric
-        s.acc[A_D_CONTACT] += d_cont
-        s.acc[A_W_BOUNDARY] += w_bound
-        s.acc[A_TIME] = t + dt
-        s.counts[C_STEPS] += 1
-        if feeding:
-            s.acc[A_FED] += v_feed * dt
-            _insert_if_due(s, p)
-        if sleep is not None:
-            sleeping.after_step(s, p)
-            if s.counts[C_ASLEEP] < awake:
-                landing_due = True  # the woken particles were not moved in this step
+        book(s, d_axial * dt, d_bend * dt, max_angle, d_num, d_fric, d_cont, w_bound)
+        finish_step(s, p, t, v_feed, sleep)
+        if sleep is not None and s.counts[C_ASLEEP] < awake:
+            landing_due = True  # the woken particles were not moved in this step
     return OK
 
 
