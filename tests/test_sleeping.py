@@ -122,3 +122,26 @@ def test_options_validated_and_case_ids_kept_while_off():
     assert cases.identity(on)["numerics"]["sleeping"] is True
     assert cases.case_id(off) != cases.case_id(on)
     assert cases.case_id(off) == cases.case_id(config.load(None, ["numerics.sleep_margin_lc=3"]))
+
+
+def test_resume_with_sleeping_gives_the_uninterrupted_result(tmp_path):
+    # the sleep boundary and its ledger slot live in the checkpointed state: an interrupted
+    # run resumed after the sheet began to sleep ends bit for bit where the whole run does
+    problem = config.load("examples/dynamic.toml", [
+        "run.fed_length_lc=24", "run.frames=48", 'numerics.method="fast"',
+        "numerics.sleeping=true"])
+    whole = simulate(problem, tmp_path / "whole")
+    seen = []
+
+    def ctrl_c(state):
+        seen.append(int(state.counts[st.C_ASLEEP]))
+        if len(seen) == 40:  # 20 l_c fed: two folds finished, part of the sheet asleep
+            raise KeyboardInterrupt
+
+    part = simulate(problem, tmp_path / "part", on_frame=ctrl_c)
+    assert part.status == "interrupted" and seen[-1] > 0
+    resumed = simulate(problem, tmp_path / "part", resume=True)
+    np.testing.assert_array_equal(resumed.positions, whole.positions)
+    np.testing.assert_array_equal(resumed.velocities, whole.velocities)
+    assert resumed.summary["stats"]["particles_asleep"] == whole.summary["stats"]["particles_asleep"]
+    assert resumed.summary["energy"] == whole.summary["energy"]
