@@ -68,6 +68,12 @@ def turning_angle(t1x, t1y, t2x, t2y):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def unit_angle(e1x, e1y, e2x, e2y):
+    """Signed turning angle between two unit vectors."""
+    return angle(e1x * e2y - e1y * e2x, e1x * e2x + e1y * e2y)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def element(vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b, paper_form):
     """Bending element at interior particle i from its two segments (unit vector, 1/l).
 
@@ -76,7 +82,15 @@ def element(vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b, paper_
     the arms), particle i with minus their sum; ``s = moment / lever`` is the shear the
     element puts into each of its segments.  ``power`` is dissipated by viscous bending.
     """
-    theta = angle(e1x * e2y - e1y * e2x, e1x * e2x + e1y * e2y)
+    return element_at(unit_angle(e1x, e1y, e2x, e2y), vel, i, e1x, e1y, inv_l1, e2x, e2y,
+                      inv_l2, inv_a0, k_b, c_b, paper_form)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def element_at(theta, vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b,
+               paper_form):
+    """:func:`element` with its angle theta given (an integrator that keeps the angles of
+    a configuration it evaluates twice)."""
     # d theta / d r_{i-1} = perp(e1) / l1,  d theta / d r_{i+1} = perp(e2) / l2,
     # perp(e) = (-e_y, e_x);  w1, w2: normal relative velocities of the two arms.
     w1 = -e1y * (vel[i - 1, 0] - vel[i, 0]) + e1x * (vel[i - 1, 1] - vel[i, 1])

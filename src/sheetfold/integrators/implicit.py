@@ -81,18 +81,24 @@ _BX, _BY = 21, 22  # right-hand side without contact
 _PX, _PY = 23, 24  # predictor positions x + alpha dt v1
 _YE = 25  # contact predictor y + dt v1_y
 _KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
-N_SCRATCH = 27
+_STRETCH = 27  # segment j's stretch l - a0 at the end of the step (the next step's start)
+N_SCRATCH = 28
 
 
 # rows of the bending scratch (quantity-major: each loop streams contiguous rows)
-_B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH = range(5)
-N_BENDING_ROWS = 5
+_B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA = range(6)
+N_BENDING_ROWS = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bending(pos, vel, n, p, bw, awake):
+def _bending(pos, vel, n, p, bw, awake, reuse):
     """Bending elements from the current state (`axial.segment` geometry, `bending.element`);
     only those acting on particles ``awake ..`` (the others are asleep).
+
+    ``reuse``: the positions are those of the last call (the second kick of the previous
+    step; only the velocities changed since), so the segment geometry and the angles
+    (rows _B_EX .. _B_INV, _B_THETA) are still valid and only the forces are recomputed:
+    the same numbers, a square root, a division and an arctangent fewer per particle.
 
     Leaves element j's shear on its lower and upper arm in rows _B_LOW, _B_HIGH (zero at
     the ends); particle i's bending force is then res_i - res_{i-1} with
@@ -103,7 +109,7 @@ def _bending(pos, vel, n, p, bw, awake):
     inv_a0 = 1.0 / a0
     k_b, c_b = p[P_KB], p[P_CB]
     paper_form = p[P_BENDING_PAPER] > 0.0
-    for j in range(max(awake - 2, 0), n - 1):
+    for j in range(max(awake - 2, 0) if not reuse else n - 1, n - 1):
         ex, ey, inv, _, _ = axial.segment(pos, vel, j, a0, 0.0, 0.0)
         bw[_B_EX, j] = ex
         bw[_B_EY, j] = ey
@@ -115,9 +121,16 @@ def _bending(pos, vel, n, p, bw, awake):
     d_bend = 0.0
     max_angle = 0.0
     for j in range(max(awake - 1, 1), n - 1):
-        s1, s2, pw, ang = bending.element(vel, j, bw[_B_EX, j - 1], bw[_B_EY, j - 1],
-                                          bw[_B_INV, j - 1], bw[_B_EX, j], bw[_B_EY, j],
-                                          bw[_B_INV, j], inv_a0, k_b, c_b, paper_form)
+        if reuse:
+            theta = bw[_B_THETA, j]
+        else:
+            theta = bending.unit_angle(bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_EX, j],
+                                       bw[_B_EY, j])
+            bw[_B_THETA, j] = theta
+        s1, s2, pw, ang = bending.element_at(theta, vel, j, bw[_B_EX, j - 1],
+                                             bw[_B_EY, j - 1], bw[_B_INV, j - 1], bw[_B_EX, j],
+                                             bw[_B_EY, j], bw[_B_INV, j], inv_a0, k_b, c_b,
+                                             paper_form)
         bw[_B_LOW, j] = s1
         bw[_B_HIGH, j] = s2
         d_bend += pw
@@ -396,6 +409,10 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
     midpoint = scheme == MIDPOINT
     split = scheme != EULER  # Strang splitting: half bending kicks around the stage
     alpha = 0.5 if midpoint else 1.0  # where the springs are evaluated: mid-step / end
+    n_geometry = -1  # bw holds the geometry of this chain length and sleep boundary
+    awake_geometry = -1
+    n_stretch = -1  # scr[:, _STRETCH] holds the stretches of this chain and boundary
+    awake_stretch = -1
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
@@ -420,7 +437,10 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             scr[i, _TH] = th
             scr[i, _KP] = kp
         # 1. bending kick at (x, v)
-        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake)
+        # the geometry of the last step's second kick holds if no particle was inserted and
+        # none fell asleep or woke since
+        reuse = split and n == n_geometry and awake == awake_geometry
+        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, reuse)
         w_bound = _kick(s, bw, scr, n, dt, m, False, awake)
         # 2. implicit stage: one Newton step about the predictor; contact active set
         _build(s, scr, awake, n, p, dt, alpha, lam)
@@ -453,6 +473,9 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
         pvby = 0.0
         pox = 0.0
         poy = 0.0
+        # the stretches this loop leaves hold at the next step's start unless a particle is
+        # inserted or the sleep boundary moves in between (positions change only here)
+        stretch_known = n == n_stretch and awake == awake_stretch
         for i in range(lo, n):  # the fixed end (asleep) stays: w = 0, v = 0, no contact
             vx1 = s.vel[i, 0]
             vy1 = s.vel[i, 1]
@@ -535,9 +558,14 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 # segment i-1: spring work + energy change, dashpot dissipation
                 err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
                 d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
-                lo = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
-                ln = math.sqrt((nx - s.pos[i - 1, 0]) ** 2 + (ny - s.pos[i - 1, 1]) ** 2) - a0
-                err += 0.5 * k_a * (ln * ln - lo * lo)
+                if stretch_known:  # the last step's end is this step's start
+                    stretch_old = scr[i - 1, _STRETCH]
+                else:
+                    stretch_old = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
+                stretch_new = math.sqrt((nx - s.pos[i - 1, 0]) ** 2
+                                        + (ny - s.pos[i - 1, 1]) ** 2) - a0
+                scr[i - 1, _STRETCH] = stretch_new
+                err += 0.5 * k_a * (stretch_new * stretch_new - stretch_old * stretch_old)
             if ground and (ny < 0.0 or f_n > 0.0) and not (s.flags[i] & LANDED):
                 _log_landing(s, i, t + dt, gap)
             pgx = gsx
@@ -549,9 +577,13 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             pvby = vby
             pox = ox
             poy = oy
+        n_stretch = n
+        awake_stretch = awake
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
-            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake)
+            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake, False)
+            n_geometry = n
+            awake_geometry = awake
             w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
             d_bend = 0.5 * (d_bend + d_bend2)
         book(s, d_axial, d_bend * dt, max_angle, d_num - err, d_fric, d_cont, w_bound)
