@@ -409,10 +409,11 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
     midpoint = scheme == MIDPOINT
     split = scheme != EULER  # Strang splitting: half bending kicks around the stage
     alpha = 0.5 if midpoint else 1.0  # where the springs are evaluated: mid-step / end
-    n_geometry = -1  # bw holds the geometry of this chain length and sleep boundary
-    awake_geometry = -1
-    n_stretch = -1  # scr[:, _STRETCH] holds the stretches of this chain and boundary
-    awake_stretch = -1
+    # chain length and sleep boundary of the last step: while they stay, the positions at
+    # a step's start are the last step's end (positions change only in the stage), so the
+    # bending geometry of its second kick and its final stretches still hold
+    n_last = -1
+    awake_last = -1
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[A_TIME]
@@ -437,10 +438,8 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             scr[i, _TH] = th
             scr[i, _KP] = kp
         # 1. bending kick at (x, v)
-        # the geometry of the last step's second kick holds if no particle was inserted and
-        # none fell asleep or woke since
-        reuse = split and n == n_geometry and awake == awake_geometry
-        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, reuse)
+        same_chain = n == n_last and awake == awake_last
+        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, split and same_chain)
         w_bound = _kick(s, bw, scr, n, dt, m, False, awake)
         # 2. implicit stage: one Newton step about the predictor; contact active set
         _build(s, scr, awake, n, p, dt, alpha, lam)
@@ -473,9 +472,6 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
         pvby = 0.0
         pox = 0.0
         poy = 0.0
-        # the stretches this loop leaves hold at the next step's start unless a particle is
-        # inserted or the sleep boundary moves in between (positions change only here)
-        stretch_known = n == n_stretch and awake == awake_stretch
         for i in range(lo, n):  # the fixed end (asleep) stays: w = 0, v = 0, no contact
             vx1 = s.vel[i, 0]
             vy1 = s.vel[i, 1]
@@ -558,7 +554,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 # segment i-1: spring work + energy change, dashpot dissipation
                 err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
                 d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
-                if stretch_known:  # the last step's end is this step's start
+                if same_chain:  # the last step's end is this step's start
                     stretch_old = scr[i - 1, _STRETCH]
                 else:
                     stretch_old = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
@@ -577,16 +573,14 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             pvby = vby
             pox = ox
             poy = oy
-        n_stretch = n
-        awake_stretch = awake
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
             d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake, False)
-            n_geometry = n
-            awake_geometry = awake
             w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
             d_bend = 0.5 * (d_bend + d_bend2)
         book(s, d_axial, d_bend * dt, max_angle, d_num - err, d_fric, d_cont, w_bound)
+        n_last = n
+        awake_last = awake
         finish_step(s, p, t, v_feed, sleep)
     return OK
 

@@ -56,6 +56,16 @@ def _shape(ax, pts, **kw):
         ax.plot(a[:, 0], a[:, 1], **kw)
 
 
+def _sheet_frame(ax, ylim) -> None:
+    """A panel of sheet shapes: the ground, the feed line, equal axes in units of l_c."""
+    ax.axhline(0, color="k", lw=0.6)
+    ax.axvline(0, color="0.5", lw=0.6, ls=":")
+    ax.set_aspect("equal")
+    ax.set_ylim(*ylim)
+    ax.set_xlabel("$x / l_c$")
+    ax.set_ylabel("$y / l_c$")
+
+
 # ----------------------------------------------------------------------------- validation
 
 def plot_validation(doc: dict[str, Any], path: Path) -> None:
@@ -103,12 +113,7 @@ def plot_quasistatic(doc: dict[str, Any], path: Path) -> None:
             _shape(a, pts, color="k", lw=1.0 if c != "6" else 1.8, ls=LINES[i % len(LINES)],
                    label=f"{c}: t = {r['events'][c]['time']:.1f} s, fed "
                          f"{r['events'][c]['fed_length_lc']:.1f} $l_c$")
-        a.axhline(0, color="k", lw=0.6)
-        a.axvline(0, color="0.5", lw=0.6, ls=":")
-        a.set_aspect("equal")
-        a.set_xlabel("$x / l_c$")
-        a.set_ylabel("$y / l_c$")
-        a.set_ylim(-0.3, 4.5)
+        _sheet_frame(a, (-0.3, 4.5))
         c6 = r.get("curve6")
         if c6:
             a.set_title(f"(a) Fig. 2: first fold, $V_0$ = {doc['settings']['froude']:g}"
@@ -155,12 +160,7 @@ def plot_dynamic(doc: dict[str, Any], path: Path) -> None:
     for i, f in enumerate(sh.get("first_fold", [])):
         _shape(a, f["shape"], color="k", lw=1.0, ls=LINES[i % len(LINES)],
                label=f"{i + 1}: t = {f['time']:.3f} s")
-    a.axhline(0, color="k", lw=0.6)
-    a.axvline(0, color="0.5", lw=0.6, ls=":")
-    a.set_aspect("equal")
-    a.set_ylim(-0.3, None)
-    a.set_xlabel("$x / l_c$")
-    a.set_ylabel("$y / l_c$")
+    _sheet_frame(a, (-0.3, None))
     s = doc["settings"]
     a.set_title(f"(a) Fig. 4: the first fold\n$H$ = {s['height_lc']:g} $l_c$, "
                 f"$V_0/\\sqrt{{gH}}$ = {s['froude']:g}, $\\mu/\\mu_*$ = {s['viscosity_ratio']:g}",
@@ -169,12 +169,7 @@ def plot_dynamic(doc: dict[str, Any], path: Path) -> None:
     st = sh.get("steady")
     if st:
         _shape(b, st["shape"], color="k", lw=0.8)
-    b.axhline(0, color="k", lw=0.6)
-    b.axvline(0, color="0.5", lw=0.6, ls=":")
-    b.set_aspect("equal")
-    b.set_ylim(-0.3, 2.5)
-    b.set_xlabel("$x / l_c$")
-    b.set_ylabel("$y / l_c$")
+    _sheet_frame(b, (-0.3, 2.5))
 
     def pm(k):
         v, e = doc.get(k), doc.get(k.replace("_lc", "_std_lc"))
