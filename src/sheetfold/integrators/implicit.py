@@ -81,9 +81,13 @@ _BX, _BY = 21, 22  # right-hand side without contact
 _PX, _PY = 23, 24  # predictor positions x + alpha dt v1
 _YE = 25  # contact predictor y + dt v1_y
 _KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
-_STRETCH = 27  # segment j's stretch l - a0 at the end of the step (the next step's start)
-N_SCRATCH = 28
+_LEND = 27  # segment j's length at the end of the step (the next step's start)
+_ITH = 28  # 1 / theta (2 or 1: exact)
+N_SCRATCH = 29
 
+
+# what the bending scratch holds for the current positions (:func:`_bending`)
+NOTHING, GEOMETRY, ANGLES = 0, 1, 2
 
 # rows of the bending scratch (quantity-major: each loop streams contiguous rows)
 _B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA = range(6)
@@ -91,14 +95,16 @@ N_BENDING_ROWS = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bending(pos, vel, n, p, bw, awake, reuse):
+def _bending(pos, vel, n, p, bw, awake, known):
     """Bending elements from the current state (`axial.segment` geometry, `bending.element`);
     only those acting on particles ``awake ..`` (the others are asleep).
 
-    ``reuse``: the positions are those of the last call (the second kick of the previous
-    step; only the velocities changed since), so the segment geometry and the angles
-    (rows _B_EX .. _B_INV, _B_THETA) are still valid and only the forces are recomputed:
-    the same numbers, a square root, a division and an arctangent fewer per particle.
+    ``known``: what the scratch already holds for these positions, so that it is not
+    computed again (the same numbers, a square root, a division or an arctangent fewer per
+    particle): NOTHING; GEOMETRY, the segments' unit vectors and 1/l (rows _B_EX ..
+    _B_INV, which the ledger sweep writes for the new positions); or ANGLES too (row
+    _B_THETA, the positions of the previous step's second kick: only the velocities
+    changed since).
 
     Leaves element j's shear on its lower and upper arm in rows _B_LOW, _B_HIGH (zero at
     the ends); particle i's bending force is then res_i - res_{i-1} with
@@ -109,7 +115,7 @@ def _bending(pos, vel, n, p, bw, awake, reuse):
     inv_a0 = 1.0 / a0
     k_b, c_b = p[P_KB], p[P_CB]
     paper_form = p[P_BENDING_PAPER] > 0.0
-    for j in range(max(awake - 2, 0) if not reuse else n - 1, n - 1):
+    for j in range(max(awake - 2, 0) if known == NOTHING else n - 1, n - 1):
         ex, ey, inv, _, _ = axial.segment(pos, vel, j, a0, 0.0, 0.0)
         bw[_B_EX, j] = ex
         bw[_B_EY, j] = ey
@@ -121,7 +127,7 @@ def _bending(pos, vel, n, p, bw, awake, reuse):
     d_bend = 0.0
     max_angle = 0.0
     for j in range(max(awake - 1, 1), n - 1):
-        if reuse:
+        if known == ANGLES:
             theta = bw[_B_THETA, j]
         else:
             theta = bending.unit_angle(bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_EX, j],
@@ -205,7 +211,7 @@ def _hold(scr, i, n, x, y):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _build(s, scr, awake, n, p, dt, alpha, lam):
+def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
     """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
 
     Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
@@ -226,7 +232,7 @@ def _build(s, scr, awake, n, p, dt, alpha, lam):
         scr[i, _PX] = pos[i, 0] + alpha * dt * vel[i, 0]
         scr[i, _PY] = pos[i, 1] + alpha * dt * vel[i, 1]
         scr[i, _YE] = pos[i, 1] + dt * vel[i, 1]
-        d = m / scr[i, _TH]
+        d = m * scr[i, _ITH]
         scr[i, _SXX] = d
         scr[i, _SXY] = 0.0
         scr[i, _SYY] = d
@@ -248,7 +254,9 @@ def _build(s, scr, awake, n, p, dt, alpha, lam):
             d0y = pos[j + 1, 1] - pos[j, 1]
             d1x = 2.0 * (pe[j + 1, 0] - pe[j, 0]) - d0x
             d1y = 2.0 * (pe[j + 1, 1] - pe[j, 1]) - d0y
-            l_bar = 0.5 * (math.sqrt(d0x * d0x + d0y * d0y) + math.sqrt(d1x * d1x + d1y * d1y))
+            # l_0: the last step's end length while the chain is the same (the ledger's)
+            l_0 = scr[j, _LEND] if same_chain else math.sqrt(d0x * d0x + d0y * d0y)
+            l_bar = 0.5 * (l_0 + math.sqrt(d1x * d1x + d1y * d1y))
             ts = k_a * (l_bar - a0) * length / l_bar
             length = l_bar
         scr[j, _EX] = ex
@@ -429,20 +437,26 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
         # theta: 1/2 (midpoint) except at the ground (and everywhere for Euler)
         for i in range(lo, n):
             th = 0.5 if midpoint else 1.0
+            ith = 2.0 if midpoint else 1.0
             kp = 0.5 if split else 1.0
             if split and ground and not (s.flags[i] & HELD_Y):
                 y = s.pos[i, 1]
                 if y < 0.0 or y + dt * s.vel[i, 1] < 0.0:
                     th = 1.0
+                    ith = 1.0
                     kp = 1.0
             scr[i, _TH] = th
+            scr[i, _ITH] = ith
             scr[i, _KP] = kp
         # 1. bending kick at (x, v)
         same_chain = n == n_last and awake == awake_last
-        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, split and same_chain)
+        known = NOTHING
+        if same_chain:  # the positions are the last step's end (the ledger's geometry)
+            known = ANGLES if split else GEOMETRY
+        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, known)
         w_bound = _kick(s, bw, scr, n, dt, m, False, awake)
         # 2. implicit stage: one Newton step about the predictor; contact active set
-        _build(s, scr, awake, n, p, dt, alpha, lam)
+        _build(s, scr, awake, n, p, dt, alpha, lam, same_chain)
         scr[lo, _CS] = 0.0  # the fixed end, if asleep, has no contact unknown
         for i in range(awake, n):
             active = 0.0
@@ -478,6 +492,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             wx = scr[i, _WX]
             wy = scr[i, _WY]
             th = scr[i, _TH]
+            ith = scr[i, _ITH]
             gsx = 0.0
             gsy = 0.0
             tdt = 0.0
@@ -508,7 +523,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 dy = dt * vy1
                 w_bound -= (fy + f_n) * vy1 * dt
             else:
-                vyn = vy1 + wy / th
+                vyn = vy1 + wy * ith
                 dy = dt * (vy1 + wy)  # where the stage put it (theta dv = w)
                 if f_n > 0.0 and s.pos[i, 1] >= 0.0 and vy1 < 0.0:
                     # an impact: the particle started the step above the ground and the
@@ -524,7 +539,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 vxn = vx1
                 w_bound -= fx * vx1 * dt
             else:
-                vxn = vx1 + wx / th
+                vxn = vx1 + wx * ith
                 if f_n > 0.0:
                     ff = contact.friction_force(f_n, vxn, m, dt, mu_f, model)
                     vxn += ff / m * dt
@@ -555,12 +570,20 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
                 d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
                 if same_chain:  # the last step's end is this step's start
-                    stretch_old = scr[i - 1, _STRETCH]
+                    stretch_old = scr[i - 1, _LEND] - a0
                 else:
                     stretch_old = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
-                stretch_new = math.sqrt((nx - s.pos[i - 1, 0]) ** 2
-                                        + (ny - s.pos[i - 1, 1]) ** 2) - a0
-                scr[i - 1, _STRETCH] = stretch_new
+                # segment i-1 at the end of the step: its stretch, and its geometry for
+                # the bending at the new positions (`axial.segment`'s numbers)
+                dx = nx - s.pos[i - 1, 0]
+                dy = ny - s.pos[i - 1, 1]
+                length = math.sqrt(dx * dx + dy * dy)
+                inv = 1.0 / length
+                bw[_B_EX, i - 1] = dx * inv
+                bw[_B_EY, i - 1] = dy * inv
+                bw[_B_INV, i - 1] = inv
+                scr[i - 1, _LEND] = length
+                stretch_new = length - a0
                 err += 0.5 * k_a * (stretch_new * stretch_new - stretch_old * stretch_old)
             if ground and (ny < 0.0 or f_n > 0.0) and not (s.flags[i] & LANDED):
                 _log_landing(s, i, t + dt, gap)
@@ -575,7 +598,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             poy = oy
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
-            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake, False)
+            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake, GEOMETRY)
             w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
             d_bend = 0.5 * (d_bend + d_bend2)
         book(s, d_axial, d_bend * dt, max_angle, d_num - err, d_fric, d_cont, w_bound)
