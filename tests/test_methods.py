@@ -18,6 +18,7 @@ from sheetfold import state as st
 from sheetfold.chain import Chain, pack_params
 from sheetfold.forces import contact
 from sheetfold.integrators import METHODS
+from sheetfold.integrators import implicit
 from sheetfold.integrators.implicit import ImplicitMidpoint, _contact_force, restitution
 from sheetfold.params import derive
 
@@ -182,6 +183,67 @@ def test_contact_law_is_the_reference_law_below_the_ground():
             assert _contact_force(y, vy, k_c, c_n) == pytest.approx(f_n, rel=1e-12)
         else:  # the reference clamps; the implicit active set releases such a contact
             assert _contact_force(y, vy, k_c, c_n) <= 0
+
+
+def _random_stage(rng, cap, lo, n):
+    """A random implicit-stage system on rows lo..n-1 in the kernel's scratch layout (SPD:
+    mass + a spring Laplacian-like coupling), a random active set, and its dense form."""
+    scr = np.full((cap, implicit.N_SCRATCH), np.nan)  # rows outside lo..n-1 must not be read
+    vel = rng.normal(size=(cap, 2))
+    dt, k_c, c_n = 1e-5, 7.5e9, 2.2e3
+    for i in range(lo, n):
+        a = rng.normal(size=(2, 2))
+        diag = a @ a.T + 3.0 * np.eye(2)
+        scr[i, [implicit._SXX, implicit._SXY, implicit._SYY]] = diag[0, 0], diag[0, 1], diag[1, 1]
+        scr[i, [implicit._BX, implicit._BY]] = rng.normal(size=2)
+        scr[i, implicit._YE] = rng.normal() * 1e-6
+        scr[i, implicit._CS] = float(rng.integers(0, 3))  # free, active, released
+        if i < n - 1:
+            u = rng.normal(size=(2, 2))
+            scr[i, [implicit._UXX, implicit._UXY, implicit._UYX, implicit._UYY]] = u.ravel()
+    return scr, vel, dt, k_c, c_n
+
+
+def _dense_solve(scr, vel, lo, n, dt, k_c, c_n):
+    m = 2 * (n - lo)
+    a = np.zeros((m, m))
+    b = np.zeros(m)
+    for i in range(lo, n):
+        r = 2 * (i - lo)
+        a[r:r + 2, r:r + 2] = [[scr[i, implicit._SXX], scr[i, implicit._SXY]],
+                               [scr[i, implicit._SXY], scr[i, implicit._SYY]]]
+        b[r:r + 2] = scr[i, implicit._BX], scr[i, implicit._BY]
+        if scr[i, implicit._CS] == 1.0:  # an active contact: its spring and dashpot
+            a[r + 1, r + 1] += dt * (dt * k_c + c_n)
+            b[r + 1] += dt * (-k_c * scr[i, implicit._YE] - c_n * vel[i, 1])
+        if i < n - 1:
+            u = np.array([[scr[i, implicit._UXX], scr[i, implicit._UXY]],
+                          [scr[i, implicit._UYX], scr[i, implicit._UYY]]])
+            a[r:r + 2, r + 2:r + 4] = u
+            a[r + 2:r + 4, r:r + 2] = u.T
+    return np.linalg.solve(a, b).reshape(-1, 2)
+
+
+@pytest.mark.parametrize("lo,n,k", [(0, 9, 4), (3, 12, 7), (0, 2, 0), (2, 3, 2), (0, 1, 0),
+                                    (1, 40, 1), (1, 40, 39), (0, 41, 20)])
+def test_twisted_block_solve_matches_a_dense_solve(lo, n, k):
+    # The implicit stage's solver against numpy's dense solve (agreement to round-off,
+    # 1e-9 relative: the systems are well conditioned), for any middle row k, including
+    # its re-elimination of only the rows whose active set changed (first..last).
+    rng = np.random.default_rng(lo * 1000 + n * 10 + k)
+    cap = n + 3
+    scr, vel, dt, k_c, c_n = _random_stage(rng, cap, lo, n)
+    implicit._solve(scr, lo, k, n, lo, n - 1, dt, k_c, c_n, vel)
+    w = scr[lo:n, [implicit._WX, implicit._WY]]
+    exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
+    assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
+    for first, last in [(lo, lo), (n - 1, n - 1), (k, k), (lo, n - 1), ((lo + n) // 2, n - 1)]:
+        for i in {first, last}:
+            scr[i, implicit._CS] = 1.0 - scr[i, implicit._CS] if scr[i, implicit._CS] < 2 else 0.0
+        implicit._solve(scr, lo, k, n, min(first, k), max(last, k), dt, k_c, c_n, vel)
+        w = scr[lo:n, [implicit._WX, implicit._WY]]
+        exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
+        assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
 
 
 def test_restitution_of_the_clamped_spring_dashpot():

@@ -20,7 +20,9 @@ One step (``x``, ``v`` at t; held components keep their velocity; feeding as the
    one Newton step about the predictor ``x + alpha dt v1`` (exact Hessian of the springs,
    2x2 blocks ``k_a [(1 - a0/l) I + (a0/l) e e^T]`` with the negative transverse part of
    compressed segments dropped, ``c_a e e^T`` for the dashpots): a block-tridiagonal
-   system, symmetric in ``w = theta dv``, solved by block Thomas elimination in O(N).
+   system, symmetric in ``w = theta dv``, solved in O(N) by block Thomas elimination from
+   both ends at once (a twisted factorisation meeting at the highest landed particle: the
+   two chains of dependent divisions run side by side on the core, :func:`_solve`).
    Contact: the particles predicted below the ground get the contact spring and dashpot at
    the end of the step; an active set releases those the ground would pull and adds those
    that end below it; an impact leaves with the reference law's rebound (`restitution`).
@@ -55,9 +57,10 @@ from numba import njit
 
 from ..forces import axial, bending, contact
 from ..params import Derived, stability_limit
-from ..state import (A_TIME, C_ASLEEP, C_N, FULL, HELD_X, HELD_Y, LANDED, OK, P_A0, P_BENDING_PAPER,
-                     P_CA, P_CB, P_CN, P_DT, P_FEED, P_FRICTION_MODEL, P_G, P_GROUND, P_GX, P_KA,
-                     P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F, P_TOUCH_GAP)
+from ..state import (A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK,
+                     P_A0, P_BENDING_PAPER, P_CA, P_CB, P_CN, P_DT, P_FEED, P_FRICTION_MODEL,
+                     P_G, P_GROUND, P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F,
+                     P_TOUCH_GAP)
 from .semi_implicit import _log_landing, book, finish_step, move_feed, sleep_arg
 
 
@@ -83,7 +86,8 @@ _YE = 25  # contact predictor y + dt v1_y
 _KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
 _LEND = 27  # segment j's length at the end of the step (the next step's start)
 _ITH = 28  # 1 / theta (2 or 1: exact)
-N_SCRATCH = 29
+_EXX, _EXY, _EYY, _EINV = 29, 30, 31, 32  # the eliminated diagonal block and 1/det
+N_SCRATCH = 33
 
 
 # what the bending scratch holds for the current positions (:func:`_bending`)
@@ -298,62 +302,114 @@ def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _solve(scr, lo, i0, n, dt, k_c, c_n, vel):
-    """Block Thomas on rows lo..n-1: eliminate rows i0..n-1 (rows before i0 are kept),
-    back-substitute all.
+def _reduce(dxx, dxy, dyy, rx, ry, pxx, pxy, pyy, p_inv, prx, pry, cxx, cxy, cyx, cyy):
+    """Eliminate an eliminated neighbour row p from a row: D -= C^T D_p^-1 C and
+    r -= C^T D_p^-1 r_p, C the coupling block (p's components x the row's).
+
+    D_p^-1 = adj(D_p) / det_p: the products with the adjugate do not wait for p's division
+    (``p_inv`` = 1 / det_p), so the chain of dependent operations from row to row is a
+    division, one multiply-add and a determinant.
+    """
+    axx = pyy * cxx - pxy * cyx  # adj(D_p) C
+    axy = pyy * cxy - pxy * cyy
+    ayx = pxx * cyx - pxy * cxx
+    ayy = pxx * cyy - pxy * cxy
+    arx = pyy * prx - pxy * pry  # adj(D_p) r_p
+    ary = pxx * pry - pxy * prx
+    return (dxx - (cxx * axx + cyx * ayx) * p_inv,
+            dxy - (cxx * axy + cyx * ayy) * p_inv,
+            dyy - (cxy * axy + cyy * ayy) * p_inv,
+            rx - (cxx * arx + cyx * ary) * p_inv,
+            ry - (cxy * arx + cyy * ary) * p_inv)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
+    """Twisted block Thomas on rows lo..n-1: eliminate up from row lo and down from row
+    n-1 towards row k (the two chains of dependent divisions run side by side), solve row
+    k, back-substitute out from it.  Rows lo_from..k-1 and hi_from..k+1 are (re-)eliminated,
+    the others are kept (the contact's active set changed only there).
 
     Active contacts (scratch _CS == 1) add dt (dt k_c + c_n) and their force at the
     predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
     """
     contact_diag = dt * (dt * k_c + c_n)
-    for i in range(i0, n):
-        dxx = scr[i, _SXX]
-        dxy = scr[i, _SXY]
-        dyy = scr[i, _SYY]
-        rx = scr[i, _BX]
-        ry = scr[i, _BY]
-        if scr[i, _CS] == 1.0:
-            dyy += contact_diag
-            ry += dt * (-k_c * scr[i, _YE] - c_n * vel[i, 1])
-        if i > lo:
-            j = i - 1
-            a = scr[j, _DA]
-            b = scr[j, _DB]
-            c = scr[j, _DC]
-            uxx = scr[j, _UXX]
-            uxy = scr[j, _UXY]
-            uyx = scr[j, _UYX]
-            uyy = scr[j, _UYY]
-            # Z = Dinv_j U_j;  D_i -= U_j^T Z;  r_i -= Z^T r_j
-            zxx = a * uxx + b * uyx
-            zxy = a * uxy + b * uyy
-            zyx = b * uxx + c * uyx
-            zyy = b * uxy + c * uyy
-            dxx -= uxx * zxx + uyx * zyx
-            dxy -= uxx * zxy + uyx * zyy
-            dyy -= uxy * zxy + uyy * zyy
-            px = scr[j, _RX]
-            py = scr[j, _RY]
-            rx -= zxx * px + zyx * py
-            ry -= zxy * px + zyy * py
-        inv = 1.0 / (dxx * dyy - dxy * dxy)
-        scr[i, _DA] = dyy * inv
-        scr[i, _DB] = -dxy * inv
-        scr[i, _DC] = dxx * inv
-        scr[i, _RX] = rx
-        scr[i, _RY] = ry
-    wx = 0.0
-    wy = 0.0
-    for i in range(n - 1, lo - 1, -1):
-        rx = scr[i, _RX]
-        ry = scr[i, _RY]
-        if i < n - 1:
-            rx -= scr[i, _UXX] * wx + scr[i, _UXY] * wy
-            ry -= scr[i, _UYX] * wx + scr[i, _UYY] * wy
-        wx = scr[i, _DA] * rx + scr[i, _DB] * ry
-        wy = scr[i, _DB] * rx + scr[i, _DC] * ry
-        scr[i, _WX] = wx
-        scr[i, _WY] = wy
+    for step in range(max(k - lo_from, hi_from - k) + 1):
+        for side in range(3):  # up chain, down chain, row k (after both)
+            if side == 0:
+                i = lo_from + step
+                if i >= k:
+                    continue
+            elif side == 1:
+                i = hi_from - step
+                if i <= k:
+                    continue
+            else:
+                if step < max(k - lo_from, hi_from - k):
+                    continue
+                i = k
+            dxx = scr[i, _SXX]
+            dxy = scr[i, _SXY]
+            dyy = scr[i, _SYY]
+            rx = scr[i, _BX]
+            ry = scr[i, _BY]
+            if scr[i, _CS] == 1.0:
+                dyy += contact_diag
+                ry += dt * (-k_c * scr[i, _YE] - c_n * vel[i, 1])
+            if side != 1 and i > lo:  # from below: C = S_{i-1, i} = U_{i-1}
+                j = i - 1
+                dxx, dxy, dyy, rx, ry = _reduce(
+                    dxx, dxy, dyy, rx, ry, scr[j, _EXX], scr[j, _EXY], scr[j, _EYY],
+                    scr[j, _EINV], scr[j, _RX], scr[j, _RY],
+                    scr[j, _UXX], scr[j, _UXY], scr[j, _UYX], scr[j, _UYY])
+            if side != 0 and i < n - 1:  # from above: C = S_{i+1, i} = U_i^T
+                j = i + 1
+                dxx, dxy, dyy, rx, ry = _reduce(
+                    dxx, dxy, dyy, rx, ry, scr[j, _EXX], scr[j, _EXY], scr[j, _EYY],
+                    scr[j, _EINV], scr[j, _RX], scr[j, _RY],
+                    scr[i, _UXX], scr[i, _UYX], scr[i, _UXY], scr[i, _UYY])
+            inv = 1.0 / (dxx * dyy - dxy * dxy)
+            scr[i, _EXX] = dxx
+            scr[i, _EXY] = dxy
+            scr[i, _EYY] = dyy
+            scr[i, _EINV] = inv
+            scr[i, _DA] = dyy * inv
+            scr[i, _DB] = -dxy * inv
+            scr[i, _DC] = dxx * inv
+            scr[i, _RX] = rx
+            scr[i, _RY] = ry
+    # back-substitution: w_k, then out along both chains
+    wdx = 0.0  # w of the last row solved below k, above k
+    wdy = 0.0
+    wux = 0.0
+    wuy = 0.0
+    for step in range(max(k - lo, n - 1 - k) + 1):
+        for side in range(2):
+            i = k - step if side == 0 else k + step
+            if i < lo or i > n - 1 or (side == 1 and step == 0):
+                continue
+            rx = scr[i, _RX]
+            ry = scr[i, _RY]
+            if step > 0 and side == 0:  # r_i - S_{i, i+1} w_{i+1}
+                rx -= scr[i, _UXX] * wdx + scr[i, _UXY] * wdy
+                ry -= scr[i, _UYX] * wdx + scr[i, _UYY] * wdy
+            elif step > 0:  # r_i - S_{i, i-1} w_{i-1}, S_{i, i-1} = U_{i-1}^T
+                j = i - 1
+                rx -= scr[j, _UXX] * wux + scr[j, _UYX] * wuy
+                ry -= scr[j, _UXY] * wux + scr[j, _UYY] * wuy
+            wx = scr[i, _DA] * rx + scr[i, _DB] * ry
+            wy = scr[i, _DB] * rx + scr[i, _DC] * ry
+            scr[i, _WX] = wx
+            scr[i, _WY] = wy
+            if side == 0:
+                wdx = wx
+                wdy = wy
+                if step == 0:
+                    wux = wx
+                    wuy = wy
+            else:
+                wux = wx
+                wuy = wy
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -371,8 +427,10 @@ def _contact_force(y_end, vy_end, k_c, c_n):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
-    """Update the active set from the last solve; returns the first changed row (n: none)."""
+    """Update the active set from the last solve; returns the first and the last changed
+    row (n, -1: none)."""
     first = n
+    last = -1
     for i in range(awake, n):
         cs = scr[i, _CS]
         if cs == 2.0 or (s.flags[i] & HELD_Y):
@@ -382,13 +440,13 @@ def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
         if cs == 1.0:
             if _contact_force(y_end, vy, k_c, c_n) <= 0.0:  # the ground would pull: release
                 scr[i, _CS] = 2.0
-                if i < first:
-                    first = i
+                first = min(first, i)
+                last = i
         elif y_end < 0.0:
             scr[i, _CS] = 1.0
-            if i < first:
-                first = i
-    return first
+            first = min(first, i)
+            last = i
+    return first, last
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
@@ -396,8 +454,9 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
     """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
-    ``scr`` (capacity, N_SCRATCH) and ``bw`` (N_BENDING_ROWS, capacity) are scratch.  Returns FULL, before a step, when a fed particle might
-    not fit, exactly like the reference kernel.
+    ``scr`` (capacity, N_SCRATCH) and ``bw`` (N_BENDING_ROWS, capacity) are scratch.
+    Returns FULL, before a step, when a fed particle might not fit, exactly like the
+    reference kernel.
     """
     dt = p[P_DT]
     lam = p[P_LAMBDA]
@@ -463,13 +522,20 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             if ground and not (s.flags[i] & HELD_Y) and scr[i, _YE] < 0.0:
                 active = 1.0
             scr[i, _CS] = active
-        i0 = lo
+        # the twisted solve's middle row: the highest landed particle, which splits the
+        # chain into the sheet on the ground and the hanging sheet (comparable lengths);
+        # not the middle of lo..n-1, so that the elimination of the awake rows does not
+        # depend on where the sleep boundary is (sleeping changes results only by the
+        # stuck sheet's coupling, not by round-off amplified by the folding)
+        k = min(max(s.counts[C_TOP_LANDED], lo), n - 1)
+        first = lo
+        last = n - 1
         for it in range(MAX_CONTACT_PASSES):
-            _solve(scr, lo, i0, n, dt, k_c, c_n, s.vel)
+            _solve(scr, lo, k, n, min(first, k), max(last, k), dt, k_c, c_n, s.vel)
             if not ground or it == MAX_CONTACT_PASSES - 1:
                 break
-            i0 = _contact_changes(s, scr, awake, n, dt, k_c, c_n)
-            if i0 == n:
+            first, last = _contact_changes(s, scr, awake, n, dt, k_c, c_n)
+            if last < 0:
                 break
         # 3.-4. friction, positions, ledger
         d_axial = 0.0
