@@ -356,10 +356,13 @@ def main(argv: list[str] | None = None) -> int:
     methods = args.methods.split(",")
     from sheetfold import config, simulate
 
-    # compile (or load from cache) every kernel outside the timings
+    # compile (or load from cache) every kernel outside the timings: numba specialises the
+    # kernels for sleeping on and off, and the cost-growth runs use both
     for m in methods:
-        simulate(config.load(ROOT / "examples" / "dynamic.toml",
-                             ["run.fed_length_lc=0.05", f'numerics.method="{m}"']))
+        for sleeping in ("false", "true"):
+            simulate(config.load(ROOT / "examples" / "dynamic.toml",
+                                 ["run.fed_length_lc=0.05", f'numerics.method="{m}"',
+                                  f"numerics.sleeping={sleeping}"]))
     result = {"benchmark": "methods", "machine": machine(), "quick": args.quick,
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "cases": [], "sweep": None,
               "growth": None}
