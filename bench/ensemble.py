@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -66,44 +67,31 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="point_contact", choices=sorted(bench.CASES))
-    ap.add_argument("--methods", default="reference,implicit-midpoint")
-    ap.add_argument("--realisations", type=int, default=3)
-    ap.add_argument("--reuse", type=Path, default=ROOT / "bench" / "results" / "methods.json",
-                    help="take realisation 0 from this bench/methods.py JSON if it has it")
-    ap.add_argument("--json", type=Path, default=None)
-    args = ap.parse_args(argv)
-    if args.realisations < 2:
-        ap.error(f"--realisations: {args.realisations}; needs at least 2 (a spread)")
-    methods = args.methods.split(",")
-    if "reference" not in methods:
-        ap.error(f"--methods: {args.methods!r}; must include reference")
-    json_path = args.json or ROOT / "bench" / "results" / f"ensemble_{args.case}.json"
-    earlier = {}
-    if args.reuse and args.reuse.exists():
-        for r in json.loads(args.reuse.read_text())["cases"]:
-            earlier[(r["case"], r["method"])] = r
-    result = {"benchmark": "ensemble", "case": args.case, "machine": machine(),
+def run_ensemble(case: str, methods: list[str], realisations: int,
+                 earlier: dict | None = None, log=print) -> dict:
+    """Realisations 0 .. R-1 of ``case`` with each method; ``earlier`` maps (case, method)
+    to a ``bench/methods.py`` row to take instead of running realisation 0 again.  Returns
+    the runs, the per-method summary (with ``*_difference`` and ``*_difference_sem``
+    relative to the reference) and a markdown table."""
+    earlier = earlier or {}
+    result = {"benchmark": "ensemble", "case": case, "machine": machine(),
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "dt_step": DT_STEP,
               "runs": {}, "summary": {}}
     for method in methods:
-        cases = realisation_cases(args.case, method, args.realisations)
+        cases = realisation_cases(case, method, realisations)
         rows = []
         for name in cases:
             row = earlier.get((name, method))
             if row is None:
                 row = bench.run_case(name, method, cases=cases)
-            print(f"{name:18s} {method:18s} "
-                  + "  ".join(f"{k} {_fmt(bench._value(row, k)[0])}" for k in bench.METRICS),
-                  flush=True)
+            log(f"{name:18s} {method:18s} "
+                + "  ".join(f"{k} {_fmt(bench._value(row, k)[0])}" for k in bench.METRICS))
             rows.append(row)
         result["runs"][method] = [{k: r[k] for k in ("case", "overrides", "dt", "steady", "late",
                                                      "total_wall_seconds")} for r in rows]
         result["summary"][method] = summarise(rows)
     ref = result["summary"]["reference"]
-    lines = [f"Ensemble on {args.case} ({args.realisations} realisations each; mean +- standard "
+    lines = [f"Ensemble on {case} ({realisations} realisations each; mean +- standard "
              "error over the realisations; difference to the reference's mean):", "",
              "| method | l_f / l_c | w_f / l_c | h_f / l_c | morphology |", "|---|---|---|---|---|"]
     for method in methods:
@@ -123,7 +111,31 @@ def main(argv: list[str] | None = None) -> int:
             cells.append(cell)
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {', '.join(s['morphology'])} |")
     result["table"] = "\n".join(lines) + "\n"
-    result["machine"]["load_average_end"] = __import__("os").getloadavg()
+    result["machine"]["load_average_end"] = os.getloadavg()
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="point_contact", choices=sorted(bench.CASES))
+    ap.add_argument("--methods", default="reference,implicit-midpoint")
+    ap.add_argument("--realisations", type=int, default=3)
+    ap.add_argument("--reuse", type=Path, default=ROOT / "bench" / "results" / "methods.json",
+                    help="take realisation 0 from this bench/methods.py JSON if it has it")
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    if args.realisations < 2:
+        ap.error(f"--realisations: {args.realisations}; needs at least 2 (a spread)")
+    methods = args.methods.split(",")
+    if "reference" not in methods:
+        ap.error(f"--methods: {args.methods!r}; must include reference")
+    json_path = args.json or ROOT / "bench" / "results" / f"ensemble_{args.case}.json"
+    earlier = {}
+    if args.reuse and args.reuse.exists():
+        for r in json.loads(args.reuse.read_text())["cases"]:
+            earlier[(r["case"], r["method"])] = r
+    result = run_ensemble(args.case, methods, args.realisations, earlier,
+                          log=lambda line: print(line, flush=True))
     print(result["table"])
     json_path.parent.mkdir(parents=True, exist_ok=True)
     tmp = json_path.with_suffix(".json.tmp")

@@ -386,22 +386,44 @@ def test_short_dynamic_run_agrees_with_the_reference(short_reference, method, to
     assert sb["steps"] * 100 < sa["steps"]
 
 
+def _bench_module(name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.mark.slow
 def test_accuracy_contract_against_the_reference(tmp_path):
     """The 4 cases of bench/methods.py (quasistatic, dynamic, point contact, high viscosity):
     fast's steady l_f, w_f, h_f within 2% of the reference's (the issue's contract; folds
     counted as the studies count them), the same morphology.
 
-    Runs the reference too: ~40 min on 2 cores.
-    """
-    import importlib.util
+    Single runs on three cases; on the point-contact case, whose fold means scatter most
+    (three realisations of the reference spread by 4 % in h_f:
+    bench/results/ensemble_point_contact.json), the means over 3 realisations of each
+    method (bench/ensemble.py: dt changed in the seventh digit). Plain 2 % on the
+    difference, no allowance for the scatter.
 
-    spec = importlib.util.spec_from_file_location("bench_methods", ROOT / "bench" / "methods.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    rows = bench.run_contract(["reference", "fast"])
-    (tmp_path / "contract.json").write_text(json.dumps(rows, indent=1, default=float))
+    Runs the reference too: ~50 min on one core.
+    """
+    bench = _bench_module("methods")
+    ensemble = _bench_module("ensemble")
+    single = {k: v for k, v in bench.CASES.items() if k != "point_contact"}
+    rows = bench.run_contract(["reference", "fast"], cases=single)
     failures = bench.contract_failures(rows, "fast", tol=0.02, sigmas=0.0)
+    ens = ensemble.run_ensemble("point_contact", ["reference", "fast"], 3)
+    summary = ens["summary"]
+    for k in bench.METRICS:
+        diff = summary["fast"][k + "_difference"]
+        if abs(diff) > 0.02:
+            failures.append(f"point_contact (ensemble): {k} {diff:+.3f}")
+    if summary["fast"]["morphology"] != summary["reference"]["morphology"]:
+        failures.append(f"point_contact (ensemble): morphology {summary['fast']['morphology']}")
+    (tmp_path / "contract.json").write_text(json.dumps({"single": rows, "ensemble": ens},
+                                                       indent=1, default=float))
     assert not failures, failures
 
 
