@@ -6,12 +6,13 @@ so with sleeping on and off the fold metrics and the awake particles' positions 
 round-off as long as the stuck run stays stuck.
 
 * implicit methods: 1e-5 relative on l_f, w_f, h_f and 1e-3 l_c (1 % of a0) on the awake
-  positions (measured 3e-6 l_c with implicit-verlet, 3e-4 l_c with implicit-midpoint at
+  positions (measured 6e-6 l_c with implicit-verlet, 2e-4 l_c with implicit-midpoint at
   the flapping top of the sheet, where a timing difference shows most).
   Their stage solves the axial springs of the whole chain before friction holds the stuck
-  particles, so the frozen sheet still differs by a tiny axial coupling (measured: 1e-7
-  relative with implicit-verlet, 1.3e-6 with implicit-midpoint = fast, which damps it
-  least); far below any physical change (a stuck run slipping by one a0 would move the fold
+  particles, so the frozen sheet still differs by a tiny axial coupling (measured: 3e-8
+  relative with implicit-verlet, 9e-7 with implicit-midpoint = fast, which damps it
+  least, with the solver of commit 9004711, whose elimination meets at the highest landed
+  particle whatever the sleep boundary); far below any physical change (a stuck run slipping by one a0 would move the fold
   by 0.1 l_c).
 * ``reference``: its explicit contact lets each touchdown's impact slide the whole landed
   sheet by ~1e-7 m (measured on particle 0 with sleeping off, k_c = 10 k_a); a frozen
