@@ -82,7 +82,7 @@ def run_ensemble(case: str, methods: list[str], realisations: int,
         rows = []
         for name in cases:
             row = earlier.get((name, method))
-            if row is None:
+            if not bench.reusable(row, cases[name][1]):
                 row = bench.run_case(name, method, cases=cases)
             log(f"{name:18s} {method:18s} "
                 + "  ".join(f"{k} {_fmt(bench._value(row, k)[0])}" for k in bench.METRICS))
@@ -130,10 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     if "reference" not in methods:
         ap.error(f"--methods: {args.methods!r}; must include reference")
     json_path = args.json or ROOT / "bench" / "results" / f"ensemble_{args.case}.json"
-    earlier = {}
-    if args.reuse and args.reuse.exists():
-        for r in json.loads(args.reuse.read_text())["cases"]:
-            earlier[(r["case"], r["method"])] = r
+    earlier = bench.earlier_rows([args.reuse]) if args.reuse and args.reuse.exists() else {}
     result = run_ensemble(args.case, methods, args.realisations, earlier,
                           log=lambda line: print(line, flush=True))
     print(result["table"])

@@ -117,6 +117,25 @@ def _run_case(case: str, method: str, cases, folder: Path) -> dict:
     return row
 
 
+def earlier_rows(paths: list[Path], methods: str = "all") -> dict:
+    """(case, method) -> row of earlier runs' JSON files (the first match wins), for the
+    methods named (comma-separated, or "all")."""
+    rows: dict = {}
+    for path in paths:
+        earlier = json.loads(path.read_text())
+        for r in earlier["cases"]:
+            if methods == "all" or r["method"] in methods.split(","):
+                r.setdefault("run_started", earlier.get("started"))
+                rows.setdefault((r["case"], r["method"]), r)
+    return rows
+
+
+def reusable(row: dict | None, overrides: list[str]) -> bool:
+    """An earlier row stands for a new run of a case with these overrides."""
+    return (row is not None and row["overrides"] == overrides
+            and row.get("fold_definition") == "alternating")
+
+
 def run_contract(methods=METHOD_NAMES, cases=CASES, out: Path | None = None,
                  log=print, reuse: dict | None = None) -> list[dict]:
     """Every method on every case; ``reuse`` maps (case, method) to a row of an earlier
@@ -125,8 +144,7 @@ def run_contract(methods=METHOD_NAMES, cases=CASES, out: Path | None = None,
     for case in cases:
         for method in methods:
             old = (reuse or {}).get((case, method))
-            if (old is not None and old["overrides"] == cases[case][1]
-                    and old.get("fold_definition") == "alternating"):
+            if reusable(old, cases[case][1]):
                 rows.append({**old, "reused": True})
                 log(f"{case:14s} {method:16s} reused from an earlier run")
                 continue
@@ -366,13 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {"benchmark": "methods", "machine": machine(), "quick": args.quick,
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "cases": [], "sweep": None,
               "growth": None}
-    reuse: dict = {}
-    for path in args.reuse:
-        earlier = json.loads(path.read_text())
-        for r in earlier["cases"]:
-            if args.reuse_methods == "all" or r["method"] in args.reuse_methods.split(","):
-                r.setdefault("run_started", earlier.get("started"))
-                reuse.setdefault((r["case"], r["method"]), r)
+    reuse = earlier_rows(args.reuse, args.reuse_methods)
     result["cases"] = run_contract(methods, cases, reuse=reuse)
     for m in set(methods) - {"reference"}:
         result.setdefault("agreement", {})[m] = compare(result["cases"], m)

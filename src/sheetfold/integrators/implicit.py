@@ -334,7 +334,8 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
     predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
     """
     contact_diag = dt * (dt * k_c + c_n)
-    for step in range(max(k - lo_from, hi_from - k) + 1):
+    last_step = max(k - lo_from, hi_from - k)
+    for step in range(last_step + 1):
         for side in range(3):  # up chain, down chain, row k (after both)
             if side == 0:
                 i = lo_from + step
@@ -345,7 +346,7 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
                 if i <= k:
                     continue
             else:
-                if step < max(k - lo_from, hi_from - k):
+                if step < last_step:
                     continue
                 i = k
             dxx = scr[i, _SXX]
@@ -378,8 +379,9 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
             scr[i, _DC] = dxx * inv
             scr[i, _RX] = rx
             scr[i, _RY] = ry
-    # back-substitution: w_k, then out along both chains
-    wdx = 0.0  # w of the last row solved below k, above k
+    # back-substitution: w_k, then out along both chains; (wdx, wdy) and (wux, wuy) are the
+    # w of the last row solved below and above k
+    wdx = 0.0
     wdy = 0.0
     wux = 0.0
     wuy = 0.0
@@ -390,10 +392,10 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
                 continue
             rx = scr[i, _RX]
             ry = scr[i, _RY]
-            if step > 0 and side == 0:  # r_i - S_{i, i+1} w_{i+1}
+            if side == 0 and step > 0:  # r_i - S_{i, i+1} w_{i+1} (row k: neither)
                 rx -= scr[i, _UXX] * wdx + scr[i, _UXY] * wdy
                 ry -= scr[i, _UYX] * wdx + scr[i, _UYY] * wdy
-            elif step > 0:  # r_i - S_{i, i-1} w_{i-1}, S_{i, i-1} = U_{i-1}^T
+            elif side == 1:  # r_i - S_{i, i-1} w_{i-1}, S_{i, i-1} = U_{i-1}^T
                 j = i - 1
                 rx -= scr[j, _UXX] * wux + scr[j, _UYX] * wuy
                 ry -= scr[j, _UXY] * wux + scr[j, _UYY] * wuy
@@ -401,15 +403,12 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
             wy = scr[i, _DB] * rx + scr[i, _DC] * ry
             scr[i, _WX] = wx
             scr[i, _WY] = wy
+            if side == 1 or step == 0:  # row k starts the chain above it too
+                wux = wx
+                wuy = wy
             if side == 0:
                 wdx = wx
                 wdy = wy
-                if step == 0:
-                    wux = wx
-                    wuy = wy
-            else:
-                wux = wx
-                wuy = wy
 
 
 @njit(cache=True, error_model="numpy", inline="always")
