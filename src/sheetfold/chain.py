@@ -20,7 +20,6 @@ from typing import Sequence
 import numpy as np
 
 from . import state as st
-from .params import Numerics, Sheet
 
 
 @dataclass(frozen=True)
@@ -77,34 +76,3 @@ class Chain:
 
     def flags(self) -> np.ndarray:
         return (self.held[:, 0] * st.HELD_X + self.held[:, 1] * st.HELD_Y).astype(np.uint8)
-
-
-def pack_params(sheet: Sheet, numerics: Numerics, spacing: float, dt: float,
-                step_damping: float, *, ground: bool = True, gravity: bool = True,
-                gravity_angle: float = 0.0) -> np.ndarray:
-    """The kernel's constant array ``p`` for a chain of this sheet (feed slots left off).
-
-    ``gravity_angle`` tilts gravity by that angle [rad] towards +x: the same as a ground
-    inclined by it (used to load friction tangentially).
-    """
-    area = sheet.area
-    p = np.zeros(st.P_SIZE)
-    p[st.P_A0] = spacing
-    p[st.P_KA] = sheet.youngs_modulus * area / spacing
-    p[st.P_CA] = sheet.viscosity * area / spacing
-    p[st.P_KB] = sheet.bending_stiffness
-    p[st.P_CB] = sheet.viscosity * sheet.width * sheet.thickness**3 / 12.0 / spacing
-    p[st.P_MASS] = sheet.density * area * spacing
-    p[st.P_KC] = numerics.contact_stiffness_factor * p[st.P_KA]
-    p[st.P_CN] = 2.0 * numerics.options.contact_damping_ratio * np.sqrt(p[st.P_KC] * p[st.P_MASS])
-    p[st.P_MU_F] = numerics.friction
-    g = sheet.gravity if gravity else 0.0
-    p[st.P_G] = g * np.cos(gravity_angle)
-    p[st.P_GX] = g * np.sin(gravity_angle)
-    p[st.P_DT] = dt
-    p[st.P_LAMBDA] = step_damping
-    p[st.P_FRICTION_MODEL] = 0 if numerics.options.friction_model == "stick" else 1
-    p[st.P_BENDING_PAPER] = 1.0 if numerics.options.bending_form == "paper" else 0.0
-    p[st.P_GROUND] = 1.0 if ground else 0.0
-    p[st.P_TOUCH_GAP] = 1e9  # touchdown log off unless a feed sets it
-    return p

@@ -4,48 +4,41 @@
 
 ``residual`` is the left side minus the right; it is the integration error of the
 conservative forces (O(dt) for semi-implicit Euler) plus, with ``bending_form = "paper"``,
-the work of the non-conservative part of Eq. 3.
+the work of the non-conservative part of Eq. 3.  The stored terms are the model's modules'
+(``STORED``) and the kinetic energy; the ledger entries are the integrators' own
+(:data:`sheetfold.state.INTEGRATOR_LEDGER`) and the modules' (``LEDGER``).
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
-
 from . import state as st
-from .forces import axial, bending, contact, gravity
+from .model import Model
 
+#: Stored terms of the paper's model, reported (as 0) even when a module is absent.
 STORED = ("kinetic", "gravitational", "axial", "bending", "contact")
 
 
-@njit(cache=True, error_model="numpy")
-def _kinetic(vel, n, mass):
-    total = 0.0
-    for i in range(n):
-        total += 0.5 * mass * (vel[i, 0] ** 2 + vel[i, 1] ** 2)
-    return total
+def stored(s: st.State, model: Model) -> dict[str, float]:
+    out = {name: 0.0 for name in STORED}
+    out.update(model.stored(s))
+    return out
 
 
-def stored(s: st.State, p: np.ndarray) -> dict[str, float]:
-    n = s.n
-    return {
-        "kinetic": _kinetic(s.vel, n, p[st.P_MASS]),
-        "gravitational": gravity.energy(s.pos, n, p[st.P_MASS], p[st.P_GX], p[st.P_G]),
-        "axial": axial.energy(s.pos, n, p[st.P_A0], p[st.P_KA]),
-        "bending": bending.energy(s.pos, n, p[st.P_A0], p[st.P_KB]),
-        "contact": contact.energy(s.pos, n, p[st.P_KC]) if p[st.P_GROUND] > 0 else 0.0,
-    }
+def ledger(s: st.State, model: Model) -> dict[str, float]:
+    slots = {**model.ledger, **st.INTEGRATOR_LEDGER}
+    names = ("dissipated_axial_damping", "dissipated_bending_damping",
+             "dissipated_contact_damping", "dissipated_friction")
+    out = {name: 0.0 for name in names}  # the paper's entries, reported even when absent
+    out.update({name: float(s.acc[slot]) for name, slot in slots.items()})
+    return out
 
 
-def ledger(s: st.State) -> dict[str, float]:
-    return {name: float(s.acc[slot]) for name, slot in st.LEDGER.items()}
-
-
-def budget(s: st.State, p: np.ndarray, stored0: float) -> dict[str, float]:
+def budget(s: st.State, model: Model, stored0: float) -> dict[str, float]:
     """Stored terms, ledger, totals and the closure residual at the state's time."""
-    out = stored(s, p)
-    out.update(ledger(s))
-    out["stored_total"] = sum(out[k] for k in STORED)
+    out = stored(s, model)
+    stored_names = list(out)
+    out.update(ledger(s, model))
+    out["stored_total"] = sum(out[k] for k in stored_names)
     out["dissipated_total"] = sum(v for k, v in out.items() if k.startswith("dissipated_"))
     out["input_total"] = out["work_boundary"] + out["energy_inserted"]
     out["residual"] = (out["stored_total"] - stored0) - (out["input_total"]

@@ -26,9 +26,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from . import state as st
-from .chain import pack_params
+from .forces import compose
+from .forces.compose import hinge_energy, segment_energy
+from .model import Model, Setup, build
+from .analysis.folds import TOUCH_GAP_LC
+from .forces import bending
 from .params import Problem
 
 
@@ -59,8 +64,8 @@ def held_count(problem: Problem) -> int:
     return 2 if problem.numerics.options.feed_boundary == "clamped" else 1
 
 
-def initial_state(problem: Problem) -> tuple[st.State, np.ndarray]:
-    """The start-up configuration and the kernel parameters of a fed-sheet run."""
+def initial_state(problem: Problem) -> tuple[st.State, st.Constants, Model]:
+    """The start-up configuration, the integrators' constants and the model of a fed-sheet run."""
     sheet, feed, num = problem.sheet, problem.feed, problem.numerics
     a0 = num.spacing
     d = problem.derived
@@ -91,20 +96,100 @@ def initial_state(problem: Problem) -> tuple[st.State, np.ndarray]:
                  else feed.speed * problem.run.duration)
     # room for the whole run: 10% extra covers segments compressed below a0
     capacity = n + int(1.1 * fed_total / a0) + 16
-    state = st.State.allocate(pos, vel, flags, capacity)
-    p = pack_params(sheet, num, a0, problem.dt, problem.step_damping, ground=True, gravity=True)
-    p[st.P_FEED] = 1.0
-    p[st.P_FEED_X] = 0.0
-    p[st.P_FEED_Y] = y[-1]
-    p[st.P_V0] = feed.speed
-    p[st.P_RAMP_TIME] = feed_speed_ramp_time(problem)
-    p[st.P_INSERT_MATCHED] = 1.0 if opts.insertion == "matched" else 0.0
-    p[st.P_FEED_HELD] = held
-    # a touchdown starts a new contact region at least l_c / 4 of sheet beyond the last one
-    p[st.P_TOUCH_GAP] = max(2, int(0.25 * d.gravitobending_length / a0))
+    model = build_model(problem)
+    state = st.State.allocate(pos, vel, flags, capacity, ledger_size=len(model.ledger),
+                              history_rows=model.history_rows)
+    sleep_speed = sleep_margin = sleep_every = 0.0
     if num.sleeping:
-        p[st.P_SLEEP_SPEED] = num.sleep_speed_ratio * feed.speed
-        p[st.P_SLEEP_MARGIN] = max(2, round(num.sleep_margin_lc * d.gravitobending_length / a0))
+        sleep_speed = num.sleep_speed_ratio * feed.speed
+        sleep_margin = max(2, round(num.sleep_margin_lc * d.gravitobending_length / a0))
         # re-placed ten times per inserted particle: the resting sheet changes on that scale
-        p[st.P_SLEEP_EVERY] = max(1, int(a0 / (10.0 * feed.speed) / problem.dt))
-    return state, p
+        sleep_every = max(1, int(a0 / (10.0 * feed.speed) / problem.dt))
+    constants = st.Constants(
+        a0=a0, mass=model.mass, dt=problem.dt, lam=problem.step_damping, feeding=1.0,
+        feed_x=0.0, feed_y=float(y[-1]), v0=feed.speed, ramp_time=feed_speed_ramp_time(problem),
+        insert_matched=1.0 if opts.insertion == "matched" else 0.0, feed_held=float(held),
+        # a touchdown starts a new contact region at least TOUCH_GAP_LC of sheet beyond the last
+        touch_gap=float(max(2, int(TOUCH_GAP_LC * d.gravitobending_length / a0))),
+        sleep_speed=sleep_speed, sleep_margin=float(sleep_margin), sleep_every=float(sleep_every))
+    return state, constants, model
+
+
+def build_model(problem: Problem) -> Model:
+    """The forces acting on the fed sheet: gravity, the sheet's own, the ground, air."""
+    return build(Setup(problem.sheet, problem.numerics, problem.numerics.spacing,
+                       air=problem.air, speed_scale=problem.feed.speed))
+
+
+@njit(cache=True, error_model="numpy")
+def feed_speed(t, v0, ramp_time):
+    """Feed speed at time t: V0, or a smooth sin^2 rise over ramp_time (fed length V0 T/2)."""
+    if t >= ramp_time:
+        return v0
+    s = math.sin(0.5 * math.pi * t / ramp_time)
+    return v0 * s * s
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def move_feed(s, c, t, dt):
+    """Set the feed-held particles to the feed velocity for the step at t; returns it.
+
+    The feed's work to change their speed (the start-up ramp) goes to the ledger.
+    """
+    m = c.mass
+    v_feed = feed_speed(t + 0.5 * dt, c.v0, c.ramp_time)
+    n = s.counts[st.C_N]
+    for i in range(n - int(c.feed_held), n):
+        s.acc[st.A_W_BOUNDARY] += 0.5 * m * (v_feed * v_feed - s.vel[i, 0] ** 2 - s.vel[i, 1] ** 2)
+        s.vel[i, 0] = 0.0
+        s.vel[i, 1] = -v_feed
+    return v_feed
+
+
+@njit(cache=True, error_model="numpy")
+def insert_if_due(s, c, forces):
+    """Feeding (Sec. II C): add a particle at the feed point once the top one is far enough.
+
+    The caller guarantees room for one more particle.
+    """
+    n = s.counts[st.C_N]
+    top = n - 1
+    held = int(c.feed_held)
+    lowest = n - held  # lowest particle held by the feed
+    travelled = c.feed_y - s.pos[top, 1]
+    if c.insert_matched > 0.0 and lowest >= 1:
+        # strain-matched: the new segment is as long as the first free one below the feed
+        dx = s.pos[lowest, 0] - s.pos[lowest - 1, 0]
+        dy = s.pos[lowest, 1] - s.pos[lowest - 1, 1]
+        new_len = math.sqrt(dx * dx + dy * dy)
+        if travelled < new_len:
+            return
+        nx = s.pos[top, 0]
+        ny = s.pos[top, 1] + new_len
+    else:
+        if travelled < c.a0:
+            return
+        nx = c.feed_x
+        ny = c.feed_y
+        new_len = math.sqrt((nx - s.pos[top, 0]) ** 2 + (ny - s.pos[top, 1]) ** 2)
+    s.pos[n, 0] = nx
+    s.pos[n, 1] = ny
+    s.vel[n, 0] = s.vel[top, 0]
+    s.vel[n, 1] = s.vel[top, 1]
+    s.flags[n] = st.HELD_X | st.HELD_Y | st.FED
+    s.flags[lowest] = s.flags[lowest] & ~(st.HELD_X | st.HELD_Y | st.FED)
+    s.counts[st.C_N] = n + 1
+    s.counts[st.C_INSERTED] += 1
+    # energy brought in: the particle's kinetic and potential energy in the particle forces
+    # (their work on it, were it brought from the origin, is minus that), the new segment's
+    # and the new hinge's at the old top particle
+    m = c.mass
+    e = 0.5 * m * (s.vel[n, 0] ** 2 + s.vel[n, 1] ** 2) + compose.particle_potential(
+        forces, nx, ny)
+    e += segment_energy(forces, new_len)
+    if top >= 1:
+        theta = bending.turning_angle(s.pos[top, 0] - s.pos[top - 1, 0],
+                                      s.pos[top, 1] - s.pos[top - 1, 1],
+                                      nx - s.pos[top, 0], ny - s.pos[top, 1])
+        e += hinge_energy(forces, theta)
+    s.acc[st.A_E_INSERTED] += e

@@ -19,6 +19,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from .forces.air import Air
+from .model import stability_limit
+from .timestep import DT_SAFETY, METHOD_NAMES, auto_dt, max_dt
+
 #: Largest bending angle per particle the paper allows (Appendix B: gamma_0 - gamma_i < 30 deg).
 MAX_BENDING_ANGLE = math.radians(30.0)
 #: Largest curvature met in the paper's folds, in units of 1/l_c.  Measured on our runs
@@ -26,8 +30,6 @@ MAX_BENDING_ANGLE = math.radians(30.0)
 #: kappa l_c ~ 3; we keep a margin of 4/3.  The a-priori spacing limit is
 #: MAX_BENDING_ANGLE / CURVATURE_LC, the run also monitors the real angle.
 CURVATURE_LC = 4.0
-#: dt = auto picks this fraction of the stability limit.
-DT_SAFETY = 0.5
 
 
 class ParameterError(ValueError):
@@ -199,9 +201,7 @@ class Numerics:
     sleep_margin_lc: float = 1.0  #: resting sheet kept awake next to the moving part / l_c
 
     def __post_init__(self) -> None:
-        from .integrators import METHODS  # late import: integrators import params
-
-        _choice("numerics.method", self.method, tuple(METHODS))
+        _choice("numerics.method", self.method, METHOD_NAMES)
         object.__setattr__(self, "spacing", _positive("numerics.spacing", self.spacing))
         if self.dt is not None:
             object.__setattr__(self, "dt", _positive("numerics.dt", self.dt))
@@ -257,47 +257,32 @@ class Derived:
         return asdict(self)
 
 
-def stability_limit(mass: float, stiffness: float, damping: float) -> float:
-    """Largest dt for which semi-implicit Euler is stable on the highest chain mode.
-
-    For x'' + (C/m) x' + (K/m) x = 0 the update is stable iff K dt^2 + 2 C dt <= 4 m
-    (Jury criterion on the 2x2 step matrix; docs/model.md).  K and C are the stiffness and
-    damping of the highest mode seen by one particle.
-    """
-    if stiffness <= 0 and damping <= 0:
-        return math.inf
-    if stiffness <= 0:
-        return 2.0 * mass / damping
-    return (-damping + math.sqrt(damping**2 + 4.0 * mass * stiffness)) / stiffness
-
-
 def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True) -> Derived:
-    """Derived quantities; ``ground=False`` leaves the contact term out of the dt limit."""
+    """Derived quantities; ``ground=False`` leaves the contact term out of the dt limit.
+
+    The constants are the force modules' own (:func:`sheetfold.model.build`); the stability
+    limit is that of the model's stiffest mode (docs/model.md): the longitudinal zig-zag
+    (4 k_a, 4 c_a), the transverse one (16 k_b / a0^3, 16 c_b / a0^2) and, on the ground,
+    the transverse one with k_c and c_n too.
+    """
+    from .forces import axial, bending, contact
+    from .model import Setup, build
+
     a0 = numerics.spacing
     l_c = sheet.gravitobending_length
-    m = sheet.density * sheet.area * a0
-    k_a = sheet.youngs_modulus * sheet.area / a0
-    k_b = sheet.bending_stiffness
-    c_a = sheet.viscosity * sheet.area / a0
-    k_c = numerics.contact_stiffness_factor * k_a
-    c_n = 2.0 * numerics.options.contact_damping_ratio * math.sqrt(k_c * m)
-    # Highest modes per particle (docs/model.md): the longitudinal zig-zag (stiffness
-    # 4 k_a, damping 4 c_a) and the transverse zig-zag (16 k_b / a0^3, 16 c_b / a0^2, with
-    # c_b = mu w h^3 / (12 a0)); on the ground the transverse one also has k_c, c_n.
-    c_b = sheet.viscosity * sheet.width * sheet.thickness**3 / 12.0 / a0
-    k_bend, c_bend = 16.0 * k_b / a0**3, 16.0 * c_b / a0**2
-    modes = {
-        "axial": stability_limit(m, 4.0 * k_a, 4.0 * c_a),
-        "bending": stability_limit(m, k_bend, c_bend),
-        "contact": stability_limit(m, k_bend + k_c, c_bend + c_n) if ground else math.inf,
-    }
-    dt_stable = min(modes.values())
+    model = build(Setup(sheet, numerics, a0, ground=ground, gravity=True))
+    ka = axial.constants(Setup(sheet, numerics, a0))
+    kb = bending.constants(Setup(sheet, numerics, a0))
+    kc = contact.constants(Setup(sheet, numerics, a0))
+    m = model.mass
+    dt_stable = model.dt_limit()
+    k_bend, c_bend = model.mode("across", "anywhere")
     # each term alone, to say which sets the limit
     terms = {
-        "axial": stability_limit(m, 4.0 * k_a, 0.0),
+        "axial": stability_limit(m, 4.0 * ka.k_a, 0.0),
         "bending": stability_limit(m, k_bend, 0.0),
-        "contact": stability_limit(m, k_c, c_n) if ground else math.inf,
-        "viscous": min(stability_limit(m, 0.0, 4.0 * c_a), stability_limit(m, 0.0, c_bend)),
+        "contact": stability_limit(m, kc.k_c, kc.c_n) if ground else math.inf,
+        "viscous": min(stability_limit(m, 0.0, 4.0 * ka.c_a), stability_limit(m, 0.0, c_bend)),
     }
     limiting = min(terms, key=terms.get)
     mu_star = sheet.density * math.sqrt(sheet.gravity * feed.height**3)
@@ -309,11 +294,11 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True) ->
         viscosity_ratio=sheet.viscosity / mu_star,
         spacing_lc=a0 / l_c,
         particle_mass=m,
-        axial_stiffness=k_a,
-        bending_stiffness=k_b,
-        axial_damping=c_a,
-        contact_stiffness=k_c,
-        contact_damping=c_n,
+        axial_stiffness=ka.k_a,
+        bending_stiffness=kb.k_b,
+        axial_damping=ka.c_a,
+        contact_stiffness=kc.k_c,
+        contact_damping=kc.c_n,
         dt_axial=terms["axial"],
         dt_bending=terms["bending"],
         dt_contact=terms["contact"],
@@ -363,6 +348,7 @@ class Problem:
     feed: Feed = field(default_factory=Feed)
     numerics: Numerics = field(default_factory=Numerics)
     run: Run = field(default_factory=lambda: Run(fed_length=1.0))
+    air: Air = field(default_factory=Air)  #: still air around the sheet (default: none)
 
     def __post_init__(self) -> None:
         d = self.derived
@@ -375,10 +361,7 @@ class Problem:
         if self.numerics.spacing > self.feed.height / 4:
             raise ParameterError("numerics.spacing", self.numerics.spacing,
                                  f"<= feed.height/4 = {self.feed.height / 4:.4g} m")
-        from .integrators import METHODS
-
-        method = METHODS[self.numerics.method]
-        limit, why = method.max_dt(d)
+        limit, why = max_dt(self.numerics.method, d)
         if self.numerics.dt is not None and self.numerics.dt > limit:
             raise ParameterError("numerics.dt", self.numerics.dt, f"<= {limit:.4g} s",
                                  f"{why}; use dt = \"auto\"")
@@ -389,11 +372,9 @@ class Problem:
 
     @property
     def dt(self) -> float:
-        from .integrators import METHODS
-
         if self.numerics.dt is not None:
             return self.numerics.dt
-        return METHODS[self.numerics.method].auto_dt(self.derived)
+        return auto_dt(self.numerics.method, self.derived)
 
     @property
     def step_damping(self) -> float:

@@ -21,8 +21,10 @@ import numpy as np
 
 from . import __version__, energy, feeding, io
 from . import state as st
-from .chain import Chain, pack_params
+from .chain import Chain
 from .integrators import METHODS
+from .model import Model, Setup, build
+from .forces.air import Air
 from .params import MAX_BENDING_ANGLE, Feed, Numerics, ParameterError, Problem, Sheet, derive
 
 #: A run stops as unstable if |strain| exceeds this anywhere (paper sheets strain < 1e-3).
@@ -44,7 +46,8 @@ class Result:
     status: str  #: "completed", "interrupted" or "unstable"
     message: str
     state: st.State
-    p: np.ndarray
+    constants: st.Constants  #: the integrators' constants
+    model: Model  #: the forces and their constants
     frames: io.MemoryFrames | None
     summary: dict[str, Any]
     out: Path | None = None
@@ -75,15 +78,16 @@ class _Clock:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> str | None:
+def _check(s: st.State, c: st.Constants, model: Model, e: dict[str, float],
+           stored0: float) -> str | None:
     """A message if the state has gone unstable, else None."""
     n = s.n
     pos, vel = s.pos[:n], s.vel[:n]
-    dt = p[st.P_DT]
+    dt = c.dt
     if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
         return (f"non-finite positions or velocities at t = {s.time:.6g} s: the explicit step "
                 f"dt = {dt:.3g} s is unstable here; lower numerics.dt or use dt = \"auto\"")
-    strain = np.abs(np.linalg.norm(np.diff(pos, axis=0), axis=1) / p[st.P_A0] - 1.0)
+    strain = np.abs(np.linalg.norm(np.diff(pos, axis=0), axis=1) / c.a0 - 1.0)
     if len(strain) and strain.max() > MAX_STRAIN:
         j = int(strain.argmax())
         return (f"runaway strain {strain[j]:.3g} at segment {j}, t = {s.time:.6g} s: likely a "
@@ -94,7 +98,7 @@ def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> s
     energy_in = stored0 + max(e["input_total"], 0.0) - e["gravitational"]
     # floor: the elastic energy of a 1e-6 strain in one segment, so round-off in a system
     # at rest never reads as a runaway
-    floor = 1e-12 * p[st.P_KA] * p[st.P_A0] ** 2
+    floor = 1e-12 * 0.25 * model.mode("along", "anywhere")[0] * c.a0 ** 2  # k_a a0^2
     if active > RUNAWAY_FACTOR * max(energy_in, floor):
         return (f"runaway energy at t = {s.time:.6g} s: kinetic + elastic energy "
                 f"{active:.3g} J exceeds {RUNAWAY_FACTOR:g} x the energy put in ({energy_in:.3g} J); "
@@ -102,13 +106,14 @@ def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> s
     return None
 
 
-def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: float,
+def _drive(s: st.State, c: st.Constants, model: Model, method, clock: _Clock, sink,
+           stored0: float,
            progress=None, on_frame: Callable[[st.State], None] | None = None,
            stop: Callable[[st.State], str | None] | None = None,
            checkpoint: Callable[[st.State, _Clock], None] | None = None,
            checkpoint_seconds: float = math.inf) -> tuple[st.State, str, str]:
     """Advance to ``clock.total`` steps writing frames; returns (state, status, message)."""
-    method.advance(s, p, 0)  # compile (or load from cache) outside the timed loop
+    method.advance(s, c, model, 0)  # compile (or load from cache) outside the timed loop
     last_ckpt = _time.perf_counter()
     try:
         while int(s.counts[st.C_STEPS]) < clock.total:
@@ -116,7 +121,7 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
             target = min(clock.total, clock.frames_written * clock.per_frame)
             while int(s.counts[st.C_STEPS]) < target:
                 steps0, n0 = int(s.counts[st.C_STEPS]), s.n - int(s.counts[st.C_ASLEEP])
-                if method.advance(s, p, target - steps0) == st.FULL:
+                if method.advance(s, c, model, target - steps0) == st.FULL:
                     s = s.grown(2 * len(s.pos))
                 elif int(s.counts[st.C_STEPS]) == steps0:
                     raise RuntimeError(f"method {method.name!r} made no progress")
@@ -124,8 +129,8 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
                 awake = s.n - int(s.counts[st.C_ASLEEP])
                 clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + awake)
             clock.wall += _time.perf_counter() - start
-            e = energy.budget(s, p, stored0)
-            msg = _check(s, p, e, stored0)
+            e = energy.budget(s, model, stored0)
+            msg = _check(s, c, model, e, stored0)
             if msg is not None:
                 return s, "unstable", msg
             sink.append(s.time, s.pos[: s.n], s.vel[: s.n], e)
@@ -147,7 +152,7 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
     return s, "completed", "completed"
 
 
-def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
+def _stats(s: st.State, c: st.Constants, clock: _Clock) -> dict[str, Any]:
     steps = int(s.counts[st.C_STEPS])
     ns = 1e9 * clock.wall / clock.particle_steps if clock.particle_steps else math.nan
     return {
@@ -157,7 +162,7 @@ def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
         "ns_per_particle_step": ns,
         "wall_seconds_per_simulated_second": clock.wall / s.time if s.time > 0 else math.nan,
         "steps": steps,
-        "dt": float(p[st.P_DT]),
+        "dt": float(c.dt),
         "n_particles": s.n,
         "particles_inserted": int(s.counts[st.C_INSERTED]),
         "particles_asleep": int(s.counts[st.C_ASLEEP]),
@@ -168,13 +173,15 @@ def _stats(s: st.State, p: np.ndarray, clock: _Clock) -> dict[str, Any]:
 
 def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
               duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
-              gravity_angle: float = 0.0, dt: float | None = None,
+              gravity_angle: float = 0.0, dt: float | None = None, air: Air | None = None,
               on_frame: Callable[[st.State], None] | None = None) -> Result:
     """Integrate a general chain for ``duration`` seconds, keeping ``frames`` frames in memory.
 
     ``on_frame(state)`` is called after each frame and may change held particles'
-    velocities (a prescribed path, piecewise constant between frames).
+    velocities (a prescribed path, piecewise constant between frames).  ``air``: still air
+    around the chain (default: none).
     """
+    air = air or Air()
     numerics = replace(numerics or Numerics(), spacing=chain.spacing)
     d = derive(sheet, Feed(), numerics, ground=ground)
     method = METHODS[numerics.method]
@@ -184,19 +191,21 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
     if dt > limit:
         raise ParameterError("numerics.dt", dt, f"<= {limit:.4g} s", why)
     lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
-    p = pack_params(sheet, numerics, chain.spacing, dt, lam, ground=ground, gravity=gravity,
-                    gravity_angle=gravity_angle)
-    s = st.State.allocate(chain.positions, chain.velocities, chain.flags())
+    model = build(Setup(sheet, numerics, chain.spacing, ground=ground, gravity=gravity,
+                        gravity_angle=gravity_angle, air=air))
+    c = st.Constants.chain(chain.spacing, model.mass, dt, lam)
+    s = st.State.allocate(chain.positions, chain.velocities, chain.flags(),
+                          ledger_size=len(model.ledger), history_rows=model.history_rows)
     total = max(1, int(round(duration / dt)))
     clock = _Clock(total=total, per_frame=max(1, math.ceil(total / frames)))
     sink = io.MemoryFrames()
-    stored0 = sum(energy.stored(s, p).values())
-    sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
+    stored0 = sum(energy.stored(s, model).values())
+    sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, model, stored0))
     clock.frames_written = 1
-    s, status, msg = _drive(s, p, method, clock, sink, stored0, on_frame=on_frame)
-    summary = {"stats": _stats(s, p, clock), "energy": energy.budget(s, p, stored0),
+    s, status, msg = _drive(s, c, model, method, clock, sink, stored0, on_frame=on_frame)
+    summary = {"stats": _stats(s, c, clock), "energy": energy.budget(s, model, stored0),
                "status": status, "message": msg}
-    result = Result(status, msg, s, p, sink, summary)
+    result = Result(status, msg, s, c, model, sink, summary)
     if status == "unstable":
         raise UnstableRunError(msg, result)
     return result
@@ -220,8 +229,8 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     """
     method = METHODS[problem.numerics.method]
     out = Path(out) if out is not None else None
-    s, p = feeding.initial_state(problem)
-    stored0 = sum(energy.stored(s, p).values())
+    s, c, model = feeding.initial_state(problem)
+    stored0 = sum(energy.stored(s, model).values())
     run = problem.run
     t_end = (run.duration if run.duration is not None
              else feeding.duration_for_fed_length(problem, run.fed_length))
@@ -243,7 +252,7 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
             if str(ck["config"]) != config_json:
                 raise ParameterError("--resume", str(out), "a run of the same configuration",
                                      "the checkpoint was made with different parameters")
-            s = st.State.from_arrays(ck)
+            s = st.State.from_arrays(ck, model.ledger_names, model.history_rows)
             stored0 = float(ck["stored0"])
             clock.frames_written = int(ck["frames_written"])
             clock.particle_steps = float(ck["particle_steps"])
@@ -266,18 +275,18 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         sink.set_touchdowns(t, i)
         sink.flush()
         io.write_checkpoint(out / io.CHECKPOINT, {
-            **state.to_arrays(), "config": np.array(config_json), "stored0": np.array(stored0),
+            **state.to_arrays(model.ledger_names), "config": np.array(config_json), "stored0": np.array(stored0),
             "frames_written": np.array(c.frames_written),
             "particle_steps": np.array(c.particle_steps), "wall": np.array(c.wall)})
 
     if not resuming:
-        sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
+        sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, model, stored0))
         clock.frames_written = 1
 
     bar = _progress_bar(problem, clock, t_end) if progress else None
     stop = _steady_stop(problem, out if resuming else None) if run.until == "steady" else None
     try:
-        s, status, msg = _drive(s, p, method, clock, sink, stored0,
+        s, status, msg = _drive(s, c, model, method, clock, sink, stored0,
                                 progress=bar.update if bar else None, on_frame=on_frame,
                                 stop=stop,
                                 checkpoint=checkpoint if out is not None else None,
@@ -293,8 +302,8 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         "message": msg,
         "parameters": problem.as_dict(),
         "derived": problem.derived.as_dict(),
-        "stats": _stats(s, p, clock),
-        "energy": energy.budget(s, p, stored0),
+        "stats": _stats(s, c, clock),
+        "energy": energy.budget(s, model, stored0),
         "folds": {"touchdowns": int(s.counts[st.C_TOUCHDOWNS]),
                   "touchdown_times": t.tolist(), "touchdown_particles": i.tolist()},
     }
@@ -310,7 +319,7 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         io.write_json_atomic(out / io.SUMMARY, summary)
     elif analyse is not None:
         summary.update(analyse(None, sink, summary))
-    result = Result(status, msg, s, p, sink if out is None else None, summary, out)
+    result = Result(status, msg, s, c, model, sink if out is None else None, summary, out)
     if status == "unstable":
         raise UnstableRunError(msg, result)
     return result

@@ -1,17 +1,22 @@
-"""The particle system as the compiled kernels see it.
+"""The particle system as the compiled kernels see it, and its versioned checkpoint form.
 
 A :class:`State` is a named tuple of a few arrays (numba passes it as one argument):
 
 * ``pos``, ``vel``  (capacity, 2)  positions and velocities; rows ``[:n]`` are live
 * ``flags``         (capacity,)    per-particle bits: held x / held y / landed / fed
 * ``work``          (WORK_ROWS, capacity)  scratch rows, one contiguous array per quantity
-  (segment unit vector, 1/length, tension, element shears, resultant force; see the kernel)
-* ``acc``           (ACC_SIZE,)    time, fed length and the running energy ledger
+* ``acc``           (ACC_FIXED + ledger,)  time, fed length, the integrators' own ledger
+  entries, then the force modules' ledger entries in model order (:mod:`sheetfold.model`)
 * ``counts``        (COUNT_SIZE,)  integer counters: n, steps, touchdowns, ...
-* ``events``        (E, 2)         touchdown log: time, particle index
+* ``events``        (E, 2)         touchdown log: time, particle index (global: counting the
+  particles removed from the front, ``counts[C_REMOVED]``)
+* ``history``       (H, capacity)  internal variables of the modules that keep history
+  (rheologies), one row per variable; H = 0 for today's modules
+* ``controller``    (K,)           an integrator's controller state (adaptive steps)
 
-and the constants are packed in one float array ``p`` whose slots are named below.  A
-held component keeps the velocity it has (fixed: 0; prescribed path: set it between
+The integrators' constants (spacing, mass, dt, damping, feed, sleeping) come in one
+:class:`Constants` named tuple; each force module brings its own (:mod:`sheetfold.forces`).
+A held component keeps the velocity it has (fixed: 0; prescribed path: set it between
 calls); the integrators never change it.
 """
 
@@ -27,25 +32,39 @@ HELD_Y = np.uint8(2)
 LANDED = np.uint8(4)
 FED = np.uint8(8)  # held by the feed (moves with it, released when pushed below it)
 
-# -- p: constant parameters ----------------------------------------------------------------
-(P_A0, P_KA, P_CA, P_KB, P_CB, P_KC, P_CN, P_MU_F, P_MASS, P_G, P_DT, P_LAMBDA,
- P_FRICTION_MODEL, P_BENDING_PAPER, P_GROUND, P_FEED, P_FEED_X, P_FEED_Y, P_V0,
- P_RAMP_TIME, P_INSERT_MATCHED, P_FEED_HELD, P_TOUCH_GAP, P_GX, P_SLEEP_SPEED,
- P_SLEEP_MARGIN, P_SLEEP_EVERY) = range(27)
-P_SIZE = 27  # P_G: downward gravity (-y), P_GX: gravity along +x (tilted ground, tests)
-# P_SLEEP_*: sleeping (integrators/sleeping.py); P_SLEEP_SPEED = 0 turns it off
+
+class Constants(NamedTuple):
+    """What the integrators themselves need (the forces' constants are their modules')."""
+
+    a0: float  #: rest spacing [m]
+    mass: float  #: particle mass [kg]
+    dt: float  #: time step [s]
+    lam: float  #: numerical damping per step (Eq. 8)
+    feeding: float  #: 1: a feed inserts particles (0: a general chain)
+    feed_x: float  #: where a new particle is inserted [m]
+    feed_y: float
+    v0: float  #: feed speed [m/s]
+    ramp_time: float  #: duration of the start-up speed ramp [s]
+    insert_matched: float  #: 1: a new segment as long as the one below it
+    feed_held: float  #: particles held by the feed (1 pinned, 2 clamped)
+    touch_gap: float  #: particles beyond the highest landed one that make a new touchdown
+    sleep_speed: float  #: sleeping: at rest below this speed [m/s]; 0 = off
+    sleep_margin: float  #: sleeping: particles of the stuck run kept awake
+    sleep_every: float  #: sleeping: steps between placements of the boundary
+
+    @classmethod
+    def chain(cls, a0: float, mass: float, dt: float, lam: float) -> "Constants":
+        """A general chain: no feed, no touchdown log, no sleeping."""
+        return cls(a0, mass, dt, lam, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9, 0.0, 0.0, 0.0)
+
 
 # -- acc: running floating-point state ---------------------------------------------------------
-(A_TIME, A_FED, A_D_AXIAL, A_D_BENDING, A_D_CONTACT, A_D_FRICTION, A_D_NUMERICAL,
- A_W_BOUNDARY, A_E_INSERTED, A_MAX_ANGLE, A_D_SLEEPING) = range(11)
-ACC_SIZE = 11
+(A_TIME, A_FED, A_MAX_ANGLE, A_D_NUMERICAL, A_W_BOUNDARY, A_E_INSERTED,
+ A_D_SLEEPING) = range(7)
+ACC_FIXED = 7  # the force modules' ledger entries follow
 
-#: Ledger entries (name -> acc slot) written to the trajectory and the summary.
-LEDGER = {
-    "dissipated_axial_damping": A_D_AXIAL,
-    "dissipated_bending_damping": A_D_BENDING,
-    "dissipated_contact_damping": A_D_CONTACT,
-    "dissipated_friction": A_D_FRICTION,
+#: The integrators' own ledger entries (name -> acc slot); the modules' come from the model.
+INTEGRATOR_LEDGER = {
     "dissipated_numerical_damping": A_D_NUMERICAL,
     "dissipated_sleeping": A_D_SLEEPING,  # kinetic energy of the particles put to sleep
     "work_boundary": A_W_BOUNDARY,
@@ -53,14 +72,22 @@ LEDGER = {
 }
 
 # -- counts ----------------------------------------------------------------------------
-C_N, C_STEPS, C_INSERTED, C_TOUCHDOWNS, C_TOP_LANDED, C_ASLEEP = range(6)
-COUNT_SIZE = 6  # C_ASLEEP: particles 0 .. C_ASLEEP-1 are asleep (frozen)
+C_N, C_STEPS, C_INSERTED, C_TOUCHDOWNS, C_TOP_LANDED, C_ASLEEP, C_REMOVED = range(7)
+COUNT_SIZE = 7  # C_ASLEEP: particles 0 .. C_ASLEEP-1 are asleep (frozen)
 
 WORK_ROWS = 8
 
 # -- kernel status -----------------------------------------------------------------------
 OK = 0
 FULL = 1  # no room for the next particle: grow the arrays and call again
+
+#: Version of :meth:`State.to_arrays`; :meth:`State.from_arrays` reads every earlier one.
+FORMAT_VERSION = 2
+#: Format 1's acc layout (before the force modules had ledger entries of their own).
+_V1_ACC = ("time", "fed", "dissipated_axial_damping", "dissipated_bending_damping",
+           "dissipated_contact_damping", "dissipated_friction", "dissipated_numerical_damping",
+           "work_boundary", "energy_inserted", "max_angle", "dissipated_sleeping")
+_FIXED_NAMES = {"time": A_TIME, "fed": A_FED, "max_angle": A_MAX_ANGLE, **INTEGRATOR_LEDGER}
 
 
 class State(NamedTuple):
@@ -71,6 +98,8 @@ class State(NamedTuple):
     acc: np.ndarray
     counts: np.ndarray
     events: np.ndarray
+    history: np.ndarray
+    controller: np.ndarray
 
     @property
     def n(self) -> int:
@@ -82,7 +111,8 @@ class State(NamedTuple):
 
     @classmethod
     def allocate(cls, positions: np.ndarray, velocities: np.ndarray, flags: np.ndarray,
-                 capacity: int | None = None, max_events: int = 4096) -> "State":
+                 capacity: int | None = None, max_events: int = 4096, ledger_size: int = 0,
+                 history_rows: int = 0, controller_size: int = 0) -> "State":
         n = len(positions)
         capacity = max(capacity or n, n)
         pos = np.zeros((capacity, 2))
@@ -92,31 +122,86 @@ class State(NamedTuple):
         counts = np.zeros(COUNT_SIZE, dtype=np.int64)
         counts[C_N] = n
         counts[C_TOP_LANDED] = -1
-        return cls(pos, vel, fl, np.zeros((WORK_ROWS, capacity)), np.zeros(ACC_SIZE), counts,
-                   np.zeros((max_events, 2)))
+        return cls(pos, vel, fl, np.zeros((WORK_ROWS, capacity)), np.zeros(ACC_FIXED + ledger_size),
+                   counts, np.zeros((max_events, 2)), np.zeros((history_rows, capacity)),
+                   np.zeros(controller_size))
+
+    def _like(self, n: int, capacity: int) -> "State":
+        return State.allocate(self.pos[:n], self.vel[:n], self.flags[:n], capacity,
+                              len(self.events), len(self.acc) - ACC_FIXED, len(self.history),
+                              len(self.controller))
 
     def grown(self, capacity: int) -> "State":
         """A copy with room for ``capacity`` particles."""
         n = self.n
-        new = State.allocate(self.pos[:n], self.vel[:n], self.flags[:n], capacity,
-                             len(self.events))
+        new = self._like(n, capacity)
         new.acc[:] = self.acc
         new.counts[:] = self.counts
         new.events[:] = self.events
+        new.history[:, :n] = self.history[:, :n]
+        new.controller[:] = self.controller
         return new
 
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Everything needed to restart exactly (checkpoints)."""
+    def remove_front(self, count: int) -> None:
+        """Take particles ``0 .. count-1`` out of the computation (in place).
+
+        Particle indices shift down by ``count``; ``counts[C_REMOVED]`` keeps the total, so
+        that the touchdown log's global indices still name the same particles.  The caller
+        books what the removed sheet takes away (its energy) and keeps the new first particles
+        as the end it needs (held, for a belt that carries the laid sheet away).
+        """
         n = self.n
-        return {"pos": self.pos[:n].copy(), "vel": self.vel[:n].copy(),
+        if not 0 <= count < n - 1:
+            raise ValueError(f"can remove 0 .. {n - 2} of {n} particles, not {count}")
+        for rows in (self.pos, self.vel, self.flags):
+            rows[:n - count] = rows[count:n].copy()
+        self.history[:, :n - count] = self.history[:, count:n].copy()
+        self.counts[C_N] = n - count
+        self.counts[C_REMOVED] += count
+        self.counts[C_ASLEEP] = max(0, int(self.counts[C_ASLEEP]) - count)
+        self.counts[C_TOP_LANDED] = max(-1, int(self.counts[C_TOP_LANDED]) - count)
+
+    def to_arrays(self, ledger_names: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+        """Everything needed to restart exactly (checkpoints), with the format version and
+        the names of the modules' ledger entries (so that a later model can map them)."""
+        n = self.n
+        return {"format_version": np.array(FORMAT_VERSION),
+                "pos": self.pos[:n].copy(), "vel": self.vel[:n].copy(),
                 "flags": self.flags[:n].copy(), "acc": self.acc.copy(),
+                "ledger_names": np.array(list(ledger_names), dtype=str),
                 "counts": self.counts.copy(), "events": self.events.copy(),
+                "history": self.history[:, :n].copy(), "controller": self.controller.copy(),
                 "capacity": np.array(len(self.pos))}
 
     @classmethod
-    def from_arrays(cls, a: dict[str, np.ndarray]) -> "State":
-        s = cls.allocate(a["pos"], a["vel"], a["flags"], int(a["capacity"]), len(a["events"]))
-        s.acc[:len(a["acc"])] = a["acc"]  # older checkpoints: no sleeping slots
-        s.counts[:len(a["counts"])] = a["counts"]
+    def from_arrays(cls, a: dict[str, np.ndarray], ledger_names: tuple[str, ...] = (),
+                    history_rows: int = 0, controller_size: int = 0) -> "State":
+        """The state of :meth:`to_arrays` (any format version) for a model with these ledger
+        entries, history rows and controller size."""
+        version = int(a["format_version"]) if "format_version" in a else 1
+        if version > FORMAT_VERSION:
+            raise ValueError(f"checkpoint format {version} is newer than this sheetfold's "
+                             f"({FORMAT_VERSION}): upgrade sheetfold to resume it")
+        s = cls.allocate(a["pos"], a["vel"], a["flags"], int(a["capacity"]), len(a["events"]),
+                         len(ledger_names), history_rows, controller_size)
+        slots = {**_FIXED_NAMES,
+                 **{name: ACC_FIXED + j for j, name in enumerate(ledger_names)}}
+        if version == 1:
+            saved = dict(zip(_V1_ACC, a["acc"]))  # older checkpoints: fewer slots
+        else:
+            names = [*sorted(_FIXED_NAMES, key=_FIXED_NAMES.get), *map(str, a["ledger_names"])]
+            fixed = np.array(a["acc"][:ACC_FIXED])
+            saved = dict(zip(names, [*fixed, *a["acc"][ACC_FIXED:]]))
+        for name, value in saved.items():
+            if name in slots:
+                s.acc[slots[name]] = value
+            elif value != 0.0:
+                raise ValueError(f"the checkpoint's ledger has {name!r}, which this model "
+                                 "does not book: resume it with the configuration it was made with")
+        counts = np.asarray(a["counts"])
+        s.counts[:len(counts)] = counts
         s.events[:] = a["events"]
+        if version >= 2:
+            s.history[:, :s.n] = a["history"]
+            s.controller[:] = a["controller"]
         return s

@@ -1,4 +1,4 @@
-"""Elastic and viscous bending at each interior particle (Eqs. 3-5).
+"""Elastic and viscous bending at each interior particle (Eqs. 3-5).  Acts on hinges.
 
 The signed turning angle at particle i is ``theta_i = atan2(t1 x t2, t1 . t2)`` with
 ``t1 = r_i - r_{i-1}`` and ``t2 = r_{i+1} - r_i``; the paper's bending angle is
@@ -21,8 +21,15 @@ Two forms (``bending_form``):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit
+
+ACTS_ON = "hinge"
+STORED = "bending"
+LEDGER = ("dissipated_bending_damping",)
+DISSIPATIVE = True
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -73,42 +80,85 @@ def unit_angle(e1x, e1y, e2x, e2y):
     return angle(e1x * e2y - e1y * e2x, e1x * e2x + e1y * e2y)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def element(vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b, paper_form):
-    """Bending element at interior particle i from its two segments (unit vector, 1/l).
+class Constants(NamedTuple):
+    a0: float  #: rest spacing [m]: kappa = theta / a0
+    inv_a0: float  #: 1 / a0
+    k_b: float  #: EI [N m^2]
+    c_b: float  #: mu w h^3 / (12 a0) [N m s]
+    paper_form: float  #: 1: Eq. 3-5 literally; 0: the gradient form
 
-    Returns (s1, s2, power, |theta|).  The element pushes particle i-1 with
-    ``s1 (e1_y, -e1_x)`` and particle i+1 with ``s2 (e2_y, -e2_x)`` (perpendicular to
-    the arms), particle i with minus their sum; ``s = moment / lever`` is the shear the
-    element puts into each of its segments.  ``power`` is dissipated by viscous bending.
+
+def constants(setup) -> Constants:
+    sheet, a0 = setup.sheet, setup.spacing
+    return Constants(a0, 1.0 / a0, sheet.bending_stiffness,
+                     sheet.viscosity * sheet.width * sheet.thickness**3 / 12.0 / a0,
+                     1.0 if setup.numerics.options.bending_form == "paper" else 0.0)
+
+
+def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
+    """The transverse zig-zag: stiffness 16 k_b / a0^3, damping 16 c_b / a0^2 per particle."""
+    return [("across", "anywhere", 16.0 * k.k_b / k.a0**3, 16.0 * k.c_b / k.a0**2)]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def shears(k, theta, theta_dot, w1, w2, inv_l1, inv_l2):
+    """The element at an interior particle: (s1, s2, (power,)).
+
+    ``theta`` its turning angle, ``theta_dot`` = w1 / l1 + w2 / l2 its rate, w1, w2 the
+    normal relative velocities of its lower and upper arm, 1/l1, 1/l2 their inverse
+    lengths.  The element pushes the particle below with ``s1 (e1_y, -e1_x)`` and the one
+    above with ``s2 (e2_y, -e2_x)`` (perpendicular to the arms), the middle one with minus
+    their sum: ``s = moment / lever``, the shear it puts into each arm.  ``power`` is
+    dissipated by viscous bending.
     """
-    return element_at(unit_angle(e1x, e1y, e2x, e2y), vel, i, e1x, e1y, inv_l1, e2x, e2y,
-                      inv_l2, inv_a0, k_b, c_b, paper_form)
+    if k.paper_form > 0.0:
+        # Eq. 3: both levers a0 (1 + eps_i) = l2;  Eq. 5: both levers a0.
+        s1 = k.k_b * theta * k.inv_a0 * inv_l2 + k.c_b * theta_dot * k.inv_a0
+        return s1, s1, (k.c_b * theta_dot * k.inv_a0 * (w1 + w2),)
+    moment = k.k_b * theta * k.inv_a0 + k.c_b * theta_dot
+    return moment * inv_l1, moment * inv_l2, (k.c_b * theta_dot * theta_dot,)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def element_at(theta, vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, inv_a0, k_b, c_b,
-               paper_form):
-    """:func:`element` with its angle theta given (an integrator that keeps the angles of
-    a configuration it evaluates twice)."""
-    # d theta / d r_{i-1} = perp(e1) / l1,  d theta / d r_{i+1} = perp(e2) / l2,
-    # perp(e) = (-e_y, e_x);  w1, w2: normal relative velocities of the two arms.
-    w1 = -e1y * (vel[i - 1, 0] - vel[i, 0]) + e1x * (vel[i - 1, 1] - vel[i, 1])
-    w2 = -e2y * (vel[i + 1, 0] - vel[i, 0]) + e2x * (vel[i + 1, 1] - vel[i, 1])
-    theta_dot = w1 * inv_l1 + w2 * inv_l2
-    if paper_form:
-        # Eq. 3: both levers a0 (1 + eps_i) = l2;  Eq. 5: both levers a0.
-        s1 = k_b * theta * inv_a0 * inv_l2 + c_b * theta_dot * inv_a0
-        return s1, s1, c_b * theta_dot * inv_a0 * (w1 + w2), abs(theta)
-    moment = k_b * theta * inv_a0 + c_b * theta_dot
-    return moment * inv_l1, moment * inv_l2, c_b * theta_dot * theta_dot, abs(theta)
+def hinge_energy(k, theta):
+    """The elastic energy of a hinge turned by theta."""
+    return 0.5 * k.k_b * theta * theta / k.a0
+
+
+def hinge_stiffness(k: Constants, pos: np.ndarray) -> np.ndarray:
+    """The 6x6 Hessian of one hinge's elastic energy ``k_b theta^2 / (2 a0)`` (particles
+    i-1, i, i+1; rows x0 y0 x1 y1 x2 y2): the 3-particle block an implicit stage that
+    takes bending assembles.
+
+    theta = phi(t2) - phi(t1) with phi(t) the direction of t, t1 = r1 - r0, t2 = r2 - r1;
+    d phi / dt = perp(t) / |t|^2 with perp(t) = (-t_y, t_x), and its derivative
+    ``R / |t|^2 - 2 perp(t) t^T / |t|^4`` (R the quarter turn).  Then
+    ``H = (k_b / a0) (grad theta grad theta^T + theta Hess theta)``.
+    """
+    r0, r1, r2 = (np.asarray(p, float) for p in pos)
+    quarter = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+    def direction_derivatives(t):
+        ls = t @ t
+        perp = quarter @ t
+        return perp / ls, quarter / ls - 2.0 * np.outer(perp, t) / ls**2
+
+    t1, t2 = r1 - r0, r2 - r1
+    theta = math.atan2(t1[0] * t2[1] - t1[1] * t2[0], t1 @ t2)
+    g1, h1 = direction_derivatives(t1)
+    g2, h2 = direction_derivatives(t2)
+    b1 = np.hstack([-np.eye(2), np.eye(2), np.zeros((2, 2))])  # t1 = b1 r
+    b2 = np.hstack([np.zeros((2, 2)), -np.eye(2), np.eye(2)])  # t2 = b2 r
+    grad = b2.T @ g2 - b1.T @ g1
+    hess = b2.T @ h2 @ b2 - b1.T @ h1 @ b1
+    return k.k_b / k.a0 * (np.outer(grad, grad) + theta * hess)
 
 
 @njit(cache=True, error_model="numpy")
-def energy(pos, n, a0, k_b):
+def energy(k, pos, n):
     total = 0.0
     for i in range(1, n - 1):
         theta = turning_angle(pos[i, 0] - pos[i - 1, 0], pos[i, 1] - pos[i - 1, 1],
                               pos[i + 1, 0] - pos[i, 0], pos[i + 1, 1] - pos[i, 1])
-        total += 0.5 * k_b * theta * theta / a0
+        total += hinge_energy(k, theta)
     return total

@@ -1,37 +1,58 @@
-"""Penalty ground contact (Eq. 6) with optional normal damping, and Coulomb friction.
+"""Penalty ground contact (Eq. 6) with optional normal damping.  The ground law: acts on the
+particles below the plane y = 0.
 
-The ground is the plane y = 0.  A particle below it feels ``k_c (-y)`` upwards plus a
-normal dashpot ``-c_n v_y`` (``contact_damping_ratio``; the paper has none), the sum
-clamped at zero so the ground never pulls.
+A particle below the ground feels ``k_c (-y)`` upwards plus a normal dashpot ``-c_n v_y``
+(``contact_damping_ratio`` zeta_c, ``c_n = 2 zeta_c sqrt(k_c m)``; the paper has none), the
+sum clamped at zero so that the ground never pulls.  ``k_c = contact_stiffness_factor k_a``.
 
-Friction acts along x with bound ``mu_f f_n``:
-
-* ``stick`` (default): the tangential force that would bring the particle's tangential
-  velocity to zero in this step is applied if it is within the bound (exact static
-  friction: no creep); otherwise the bound, against the trial sliding direction.  It is a
-  closed-form per-particle implicit update, so it needs the other forces on the particle
-  and is called from the integrator's update loop.
-* ``kinetic`` (paper-literal reading of |f_f| <= mu_f |f_c|): ``-mu_f f_n sign(v_t)``.
+Highest mode: on the ground the transverse zig-zag also has k_c and c_n.  The implicit
+stage treats the contact as a unilateral spring-dashpot at the end of the step with an
+active set (:func:`stage_force`); its ledger books what the element dissipates.
 """
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 from numba import njit
 
-STICK = 0
-KINETIC = 1
+ACTS_ON = "ground"
+STORED = "contact"
+LEDGER = ("dissipated_contact_damping",)
+DISSIPATIVE = True
+
+
+class Constants(NamedTuple):
+    k_c: float  #: penalty spring [N/m]
+    c_n: float  #: normal dashpot [N s/m]
+    damping_ratio: float  #: zeta_c
+
+
+def constants(setup) -> Constants | None:
+    if not setup.ground:
+        return None
+    sheet, a0 = setup.sheet, setup.spacing
+    k_c = setup.numerics.contact_stiffness_factor * (sheet.youngs_modulus * sheet.area / a0)
+    m = sheet.density * sheet.area * a0
+    zeta = setup.numerics.options.contact_damping_ratio
+    return Constants(k_c, 2.0 * zeta * math.sqrt(k_c * m), zeta)
+
+
+def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
+    return [("across", "ground", k.k_c, k.c_n)]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def normal_force(y, vy, k_c, c_n):
+def normal_force(k, y, vy):
     """Normal force on a particle at height y; returns (f_n, its dashpot part).
 
     The dashpot part f_d does work ``f_d v dt``; the integrator evaluates it with the
     step's mean velocity so the ledger stays exact for this stiff term.  Selects, no
     branches: the integrators' particle loops vectorise.
     """
-    spring = -k_c * y
-    total = spring - c_n * vy
+    spring = -k.k_c * y
+    total = spring - k.c_n * vy
     f_n = total if total > 0.0 else 0.0
     if y >= 0.0:  # off the ground (a select too)
         return 0.0, 0.0
@@ -39,26 +60,90 @@ def normal_force(y, vy, k_c, c_n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def friction_force(f_n, v_trial, mass, dt, mu_f, model):
-    """Tangential friction force given f_n and the trial velocity without friction.
+def stage_force(k, y_end, vy_end):
+    """Normal force of an active contact at the end of an implicit step: k_c (-y) - c_n v_y.
 
-    ``v_trial`` is the tangential velocity the particle would have at the end of the step
-    with every other force applied.  Every case is evaluated and one selected (no
-    branches: the integrators' particle loops vectorise).
+    For y_end < 0 this is :func:`normal_force` before its clamp (tested).  Unlike it, an
+    active contact keeps its dashpot when y_end >= 0: a particle landing within the step
+    ends with y_end ~ c_n |v_y| / k_c ~ 1e-10 m *above* the ground (the dashpot stopped it),
+    and with the explicit law's switch (no force for y >= 0) the end-of-step equations would
+    have no solution.  The active set keeps f_n >= 0.
     """
-    bound = mu_f * f_n
-    needed = -mass * v_trial / dt  # the force that stops the particle in this step
-    slide = -bound if v_trial > 0.0 else (bound if v_trial < 0.0 else 0.0)
-    stick = model == STICK and abs(needed) <= bound
-    force = needed if stick else slide
-    return 0.0 if (f_n <= 0.0 or mu_f <= 0.0) else force
+    return -k.k_c * y_end - k.c_n * vy_end
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stage_stiffness(k, dt):
+    """The active contact's term dt (dt k_c + c_n) on its particle's y row."""
+    return dt * (dt * k.k_c + k.c_n)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def spring_energy(k, y):
+    return 0.5 * k.k_c * y * y if y < 0.0 else 0.0
 
 
 @njit(cache=True, error_model="numpy")
-def energy(pos, n, k_c):
+def energy(k, pos, n):
     total = 0.0
     for i in range(n):
         y = pos[i, 1]
         if y < 0.0:
-            total += 0.5 * k_c * y * y
+            total += 0.5 * k.k_c * y * y
     return total
+
+
+def restitution(k: Constants) -> float:
+    """Coefficient of restitution of this law (a clamped linear spring-dashpot)."""
+    return restitution_of(k.damping_ratio)
+
+
+def restitution_of(zeta: float) -> float:
+    """Coefficient of restitution of a linear spring-dashpot with damping ratio zeta whose
+    force is clamped at zero (the ground never pulls).
+
+    Impact at speed u from y = 0: y(t) solves y'' + 2 zeta w y' + w^2 y = 0; contact ends
+    when the force -k y - c y' first reaches zero (or y returns to 0); e = y'(end) / u.
+    zeta = 0: 1 (elastic); zeta = 1: exp(-2) = 0.135; independent of k_c and m.
+    """
+    return _restitution(float(zeta))
+
+
+def _state(t: float, zeta: float) -> tuple[float, float]:
+    """Position and velocity after an impact at unit speed, time in units of 1/omega."""
+    if zeta < 1.0:
+        wd = math.sqrt(1.0 - zeta * zeta)
+        decay = math.exp(-zeta * t)
+        return (-decay * math.sin(wd * t) / wd,
+                -decay * (math.cos(wd * t) - zeta / wd * math.sin(wd * t)))
+    if zeta == 1.0:
+        return -t * math.exp(-t), -(1.0 - t) * math.exp(-t)
+    r = math.sqrt(zeta * zeta - 1.0)
+    a1, a2 = -zeta + r, -zeta - r
+    return (-(math.exp(a1 * t) - math.exp(a2 * t)) / (a1 - a2),
+            -(a1 * math.exp(a1 * t) - a2 * math.exp(a2 * t)) / (a1 - a2))
+
+
+_RESTITUTION: dict[float, float] = {}
+
+
+def _restitution(zeta: float) -> float:
+    if zeta <= 0.0:
+        return 1.0
+    if zeta in _RESTITUTION:
+        return _RESTITUTION[zeta]
+
+    def in_contact(t: float) -> bool:  # the force (per unit mass) still pushes
+        y, v = _state(t, zeta)
+        return -y - 2.0 * zeta * v > 0.0 and y < 0.0
+
+    # the force starts at 2 zeta u > 0; find its first zero (before y returns to 0)
+    t, step = 0.0, 1e-3
+    while in_contact(t + step):
+        t += step
+    lo, hi = t, t + step
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if in_contact(mid) else (lo, mid)
+    _RESTITUTION[zeta] = max(0.0, _state(hi, zeta)[1])
+    return _RESTITUTION[zeta]

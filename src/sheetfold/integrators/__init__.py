@@ -1,16 +1,15 @@
-"""How the sheet moves: time integrators behind one small interface.
+"""How the sheet moves: time integrators behind one small interface (:mod:`.base`).
 
-A method is a class with ``name``, ``order``, ``auto_dt(derived) -> float``,
-``max_dt(derived) -> (float, reason)`` and ``advance(state, p, nsteps) -> status``;
-:data:`METHODS` maps ``[numerics] method`` to it.
+:data:`METHODS` maps ``[numerics] method`` to the method's class.
 """
 
 from __future__ import annotations
 
+from .base import Method
 from .implicit import ImplicitEuler, ImplicitMidpoint, ImplicitVerlet
 from .semi_implicit import SemiImplicitEuler
 
-METHODS = {
+METHODS: dict[str, type[Method]] = {
     "reference": SemiImplicitEuler,
     "implicit-euler": ImplicitEuler,
     "implicit-midpoint": ImplicitMidpoint,
@@ -19,4 +18,4 @@ METHODS = {
     "fast": ImplicitMidpoint,
 }
 
-__all__ = ["METHODS", "SemiImplicitEuler"]
+__all__ = ["METHODS", "Method", "SemiImplicitEuler"]

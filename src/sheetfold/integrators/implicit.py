@@ -49,19 +49,18 @@ The budget residual is the error of the explicit bending kicks.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 from numba import njit
 
-from ..forces import axial, bending, contact
-from ..params import Derived, stability_limit
-from ..state import (A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK,
-                     P_A0, P_BENDING_PAPER, P_CA, P_CB, P_CN, P_DT, P_FEED, P_FRICTION_MODEL,
-                     P_G, P_GROUND, P_GX, P_KA, P_KB, P_KC, P_LAMBDA, P_MASS, P_MU_F,
-                     P_TOUCH_GAP)
-from .semi_implicit import _log_landing, book, finish_step, move_feed, sleep_arg
+from ..feeding import move_feed
+from ..forces import compose as fc
+from ..forces import contact
+from ..model import Model
+from ..state import A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK
+from .base import Method
+from .step import angle, book, finish_step, hinge, log_landing, segment, sleep_arg
 
 
 EULER = 0
@@ -87,7 +86,8 @@ _KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - 
 _LEND = 27  # segment j's length at the end of the step (the next step's start)
 _ITH = 28  # 1 / theta (2 or 1: exact)
 _EXX, _EXY, _EYY, _EINV = 29, 30, 31, 32  # the eliminated diagonal block and 1/det
-N_SCRATCH = 33
+_TX = 33  # (33, 34): the sheet's direction, kept for dissipative particle forces
+N_SCRATCH = 35
 
 
 # what the bending scratch holds for the current positions (:func:`_bending`)
@@ -99,7 +99,7 @@ N_BENDING_ROWS = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bending(pos, vel, n, p, bw, awake, known):
+def _bending(pos, vel, n, forces, bw, awake, known):
     """Bending elements from the current state (`axial.segment` geometry, `bending.element`);
     only those acting on particles ``awake ..`` (the others are asleep).
 
@@ -113,14 +113,10 @@ def _bending(pos, vel, n, p, bw, awake, known):
     Leaves element j's shear on its lower and upper arm in rows _B_LOW, _B_HIGH (zero at
     the ends); particle i's bending force is then res_i - res_{i-1} with
     res_j = (low_{j+1} - high_j) (e_y, -e_x) (see :func:`_kick`).
-    Returns (bending damping power, largest |theta|).
+    Returns (the hinges' ledger tuple: powers, largest |theta|).
     """
-    a0 = p[P_A0]
-    inv_a0 = 1.0 / a0
-    k_b, c_b = p[P_KB], p[P_CB]
-    paper_form = p[P_BENDING_PAPER] > 0.0
     for j in range(max(awake - 2, 0) if known == NOTHING else n - 1, n - 1):
-        ex, ey, inv, _, _ = axial.segment(pos, vel, j, a0, 0.0, 0.0)
+        ex, ey, inv, _, _ = segment(pos, vel, j)
         bw[_B_EX, j] = ex
         bw[_B_EY, j] = ey
         bw[_B_INV, j] = inv
@@ -128,23 +124,22 @@ def _bending(pos, vel, n, p, bw, awake, known):
     bw[_B_HIGH, 0] = 0.0
     bw[_B_LOW, n - 1] = 0.0
     bw[_B_HIGH, n - 1] = 0.0
-    d_bend = 0.0
+    d_bend = fc.zero_hinge_ledger(forces)
     max_angle = 0.0
     for j in range(max(awake - 1, 1), n - 1):
         if known == ANGLES:
             theta = bw[_B_THETA, j]
         else:
-            theta = bending.unit_angle(bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_EX, j],
-                                       bw[_B_EY, j])
+            theta = angle(bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_EX, j], bw[_B_EY, j])
             bw[_B_THETA, j] = theta
-        s1, s2, pw, ang = bending.element_at(theta, vel, j, bw[_B_EX, j - 1],
-                                             bw[_B_EY, j - 1], bw[_B_INV, j - 1], bw[_B_EX, j],
-                                             bw[_B_EY, j], bw[_B_INV, j], inv_a0, k_b, c_b,
-                                             paper_form)
+        e1x, e1y, inv1 = bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_INV, j - 1]
+        e2x, e2y, inv2 = bw[_B_EX, j], bw[_B_EY, j], bw[_B_INV, j]
+        theta_dot, w1, w2 = hinge(vel, j, e1x, e1y, inv1, e2x, e2y, inv2, theta)
+        s1, s2, power = fc.hinge_shears(forces, theta, theta_dot, w1, w2, inv1, inv2)
         bw[_B_LOW, j] = s1
         bw[_B_HIGH, j] = s2
-        d_bend += pw
-        max_angle = max(max_angle, ang)
+        d_bend = fc.ledger_add(d_bend, power)
+        max_angle = max(max_angle, abs(theta))
     return d_bend, max_angle
 
 
@@ -215,7 +210,7 @@ def _hold(scr, i, n, x, y):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
+def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
     """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
 
     Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
@@ -224,12 +219,7 @@ def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
     particle (lo = awake - 1), the fixed end of the awake part.
     """
     lo = max(awake - 1, 0)
-    a0 = p[P_A0]
-    k_a = p[P_KA]
-    c_a = p[P_CA]
-    m = p[P_MASS]
-    gx = dt * m * p[P_GX]
-    gy = -dt * m * p[P_G]
+    m = c.mass
     pos = s.pos
     vel = s.vel
     for i in range(lo, n):
@@ -240,13 +230,20 @@ def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
         scr[i, _SXX] = d
         scr[i, _SXY] = 0.0
         scr[i, _SYY] = d
-        scr[i, _BX] = gx - lam * m * vel[i, 0]
-        scr[i, _BY] = gy - lam * m * vel[i, 1]
+        # the sheet's direction at i: its segments' unit vectors at x (the bending's)
+        tx = (bw[_B_EX, i - 1] if i > 0 else 0.0) + (bw[_B_EX, i] if i < n - 1 else 0.0)
+        ty = (bw[_B_EY, i - 1] if i > 0 else 0.0) + (bw[_B_EY, i] if i < n - 1 else 0.0)
+        fc.keep_direction(forces, scr, i, _TX, tx, ty)
+        bx, by, _ = fc.particle_impulse(forces, dt, pos[i, 0], pos[i, 1], vel[i, 0],
+                                        vel[i, 1], tx, ty)
+        scr[i, _BX] = bx - lam * m * vel[i, 0]
+        scr[i, _BY] = by - lam * m * vel[i, 1]
     pe = scr[:, _PX:_PY + 1]
     for j in range(lo, n - 1):
-        ex, ey, inv, tension, _ = axial.segment(pe, vel, j, a0, k_a, c_a)
+        ex, ey, inv, sqrt_length, rate = segment(pe, vel, j)
+        tension, _ = fc.segment_tension(forces, sqrt_length, rate)
         length = 1.0 / inv
-        ts = k_a * (length - a0)
+        ts = fc.spring_tension(forces, length)
         td = tension - ts
         if alpha != 1.0:
             # energy-momentum form (Simo & Tarnow 1992): the tension of the mean length
@@ -261,18 +258,16 @@ def _build(s, scr, awake, n, p, dt, alpha, lam, same_chain):
             # l_0: the last step's end length while the chain is the same (the ledger's)
             l_0 = scr[j, _LEND] if same_chain else math.sqrt(d0x * d0x + d0y * d0y)
             l_bar = 0.5 * (l_0 + math.sqrt(d1x * d1x + d1y * d1y))
-            ts = k_a * (l_bar - a0) * length / l_bar
+            ts = fc.spring_tension(forces, l_bar) * length / l_bar
             length = l_bar
         scr[j, _EX] = ex
         scr[j, _EY] = ey
         scr[j, _LEN] = length
         scr[j, _TS] = ts
         scr[j, _TD] = td
-        kperp = k_a * (1.0 - a0 * inv)
-        if kperp < 0.0:
-            kperp = 0.0  # compressed: drop the negative geometric stiffness (quasi-Newton)
+        k_along, kperp, c_along = fc.segment_stiffness(forces, inv)
         g_i = dt * dt * alpha * kperp
-        g_e = dt * (dt * alpha * (k_a - kperp) + c_a)
+        g_e = dt * (dt * alpha * (k_along - kperp) + c_along)
         gxx = g_i + g_e * ex * ex
         gxy = g_e * ex * ey
         gyy = g_i + g_e * ey * ey
@@ -324,16 +319,16 @@ def _reduce(dxx, dxy, dyy, rx, ry, pxx, pxy, pyy, p_inv, prx, pry, cxx, cxy, cyx
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
+def _solve(scr, lo, k, n, lo_from, hi_from, dt, forces, vel):
     """Twisted block Thomas on rows lo..n-1: eliminate up from row lo and down from row
     n-1 towards row k (the two chains of dependent divisions run side by side), solve row
     k, back-substitute out from it.  Rows lo_from..k-1 and hi_from..k+1 are (re-)eliminated,
     the others are kept (the contact's active set changed only there).
 
-    Active contacts (scratch _CS == 1) add dt (dt k_c + c_n) and their force at the
-    predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
+    Active contacts (scratch _CS == 1) add the ground's stage stiffness, dt (dt k_c + c_n),
+    and its force at the predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
     """
-    contact_diag = dt * (dt * k_c + c_n)
+    contact_diag = fc.ground_stage_stiffness(forces, dt)
     last_step = max(k - lo_from, hi_from - k)
     for step in range(last_step + 1):
         for side in range(3):  # up chain, down chain, row k (after both)
@@ -356,7 +351,7 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
             ry = scr[i, _BY]
             if scr[i, _CS] == 1.0:
                 dyy += contact_diag
-                ry += dt * (-k_c * scr[i, _YE] - c_n * vel[i, 1])
+                ry += dt * fc.ground_stage_force(forces, scr[i, _YE], vel[i, 1])
             if side != 1 and i > lo:  # from below: C = S_{i-1, i} = U_{i-1}
                 j = i - 1
                 dxx, dxy, dyy, rx, ry = _reduce(
@@ -412,20 +407,7 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, k_c, c_n, vel):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _contact_force(y_end, vy_end, k_c, c_n):
-    """Normal force of an active contact at the end of the step: k_c (-y) - c_n v_y.
-
-    For y_end < 0 this is `contact.normal_force` before its clamp (tested).  Unlike the
-    reference, an active contact keeps its dashpot when y_end >= 0: a particle landing
-    within the step ends with y_end ~ c_n |v_y| / k_c ~ 1e-10 m *above* the ground (the
-    dashpot stopped it), and with the reference's switch (no force for y >= 0) the
-    end-of-step equations would have no solution.  The active set keeps f_n >= 0.
-    """
-    return -k_c * y_end - c_n * vy_end
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
+def _contact_changes(s, scr, awake, n, dt, forces):
     """Update the active set from the last solve; returns the first and the last changed
     row (n, -1: none)."""
     first = n
@@ -437,7 +419,7 @@ def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
         vy = s.vel[i, 1] + scr[i, _WY]
         y_end = scr[i, _YE] + dt * scr[i, _WY]
         if cs == 1.0:
-            if _contact_force(y_end, vy, k_c, c_n) <= 0.0:  # the ground would pull: release
+            if fc.ground_stage_force(forces, y_end, vy) <= 0.0:  # the ground would pull: release
                 scr[i, _CS] = 2.0
                 first = min(first, i)
                 last = i
@@ -449,7 +431,7 @@ def _contact_changes(s, scr, awake, n, dt, k_c, c_n):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
-def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
+def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep=None):
     """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
@@ -457,21 +439,12 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
     Returns FULL, before a step, when a fed particle might not fit, exactly like the
     reference kernel.
     """
-    dt = p[P_DT]
-    lam = p[P_LAMBDA]
-    m = p[P_MASS]
-    a0 = p[P_A0]
-    k_a = p[P_KA]
-    c_a = p[P_CA]
-    k_c = p[P_KC]
-    c_n = p[P_CN]
-    mu_f = p[P_MU_F]
-    g = p[P_G]
-    g_x = p[P_GX]
-    model = int(p[P_FRICTION_MODEL])
-    ground = p[P_GROUND] > 0.0
-    feeding = p[P_FEED] > 0.0
-    gap = int(p[P_TOUCH_GAP])
+    dt = c.dt
+    lam = c.lam
+    m = c.mass
+    ground = fc.has_ground(forces)
+    feeding = c.feeding > 0.0
+    gap = int(c.touch_gap)
     midpoint = scheme == MIDPOINT
     split = scheme != EULER  # Strang splitting: half bending kicks around the stage
     alpha = 0.5 if midpoint else 1.0  # where the springs are evaluated: mid-step / end
@@ -487,7 +460,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             return FULL
         v_feed = 0.0
         if feeding:
-            v_feed = move_feed(s, p, t, dt)
+            v_feed = move_feed(s, c, t, dt)
         awake = 0  # sleep: None (no sleeping, compiled without it) or True
         if sleep is not None:
             awake = s.counts[C_ASLEEP]
@@ -511,10 +484,10 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
         known = NOTHING
         if same_chain:  # the positions are the last step's end (the ledger's geometry)
             known = ANGLES if split else GEOMETRY
-        d_bend, max_angle = _bending(s.pos, s.vel, n, p, bw, awake, known)
+        d_bend, max_angle = _bending(s.pos, s.vel, n, forces, bw, awake, known)
         w_bound = _kick(s, bw, scr, n, dt, m, False, awake)
         # 2. implicit stage: one Newton step about the predictor; contact active set
-        _build(s, scr, awake, n, p, dt, alpha, lam, same_chain)
+        _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain)
         scr[lo, _CS] = 0.0  # the fixed end, if asleep, has no contact unknown
         for i in range(awake, n):
             active = 0.0
@@ -530,14 +503,15 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
         first = lo
         last = n - 1
         for it in range(MAX_CONTACT_PASSES):
-            _solve(scr, lo, k, n, min(first, k), max(last, k), dt, k_c, c_n, s.vel)
+            _solve(scr, lo, k, n, min(first, k), max(last, k), dt, forces, s.vel)
             if not ground or it == MAX_CONTACT_PASSES - 1:
                 break
-            first, last = _contact_changes(s, scr, awake, n, dt, k_c, c_n)
+            first, last = _contact_changes(s, scr, awake, n, dt, forces)
             if last < 0:
                 break
         # 3.-4. friction, positions, ledger
         d_axial = 0.0
+        d_part = fc.zero_particle_ledger(forces)
         d_num = 0.0
         d_fric = 0.0
         d_cont = 0.0
@@ -569,20 +543,20 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 dwx = scr[i + 1, _WX] - wx
                 dwy = scr[i + 1, _WY] - wy
                 inv = 1.0 / scr[i, _LEN]
-                kperp = k_a * (1.0 - a0 * inv)
-                if kperp < 0.0:
-                    kperp = 0.0
+                k_along, kperp, c_along = fc.segment_stiffness(forces, inv)
                 edw = ex * dwx + ey * dwy
                 h = dt * alpha
-                gsx = scr[i, _TS] * ex + h * (kperp * dwx + (k_a - kperp) * edw * ex)
-                gsy = scr[i, _TS] * ey + h * (kperp * dwy + (k_a - kperp) * edw * ey)
-                tdt = scr[i, _TD] + c_a * edw
-            fx = gsx + tdt * ex - pgx - ptd * pex + m * g_x
-            fy = gsy + tdt * ey - pgy - ptd * pey - m * g
+                gsx = scr[i, _TS] * ex + h * (kperp * dwx + (k_along - kperp) * edw * ex)
+                gsy = scr[i, _TS] * ey + h * (kperp * dwy + (k_along - kperp) * edw * ey)
+                tdt = scr[i, _TD] + c_along * edw
+            # the stage's force: segments, and the particle forces as the stage took them
+            fx, fy, dissipative = fc.particle_force(
+                forces, s.pos[i, 0], s.pos[i, 1], vx1, vy1, scr[i, _TX], scr[i, _TX + 1],
+                gsx + tdt * ex - pgx - ptd * pex, gsy + tdt * ey - pgy - ptd * pey)
             fl = s.flags[i]
             f_n = 0.0
             if scr[i, _CS] == 1.0:
-                f_n = _contact_force(scr[i, _YE] + dt * wy, vy1 + wy, k_c, c_n)
+                f_n = fc.ground_stage_force(forces, scr[i, _YE] + dt * wy, vy1 + wy)
             if fl & HELD_Y:
                 vyn = vy1
                 dy = dt * vy1
@@ -606,7 +580,7 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             else:
                 vxn = vx1 + wx * ith
                 if f_n > 0.0:
-                    ff = contact.friction_force(f_n, vxn, m, dt, mu_f, model)
+                    ff = fc.friction_force(forces, f_n, vxn, m, dt)
                     vxn += ff / m * dt
                     d_fric -= ff * 0.5 * (vx1 + vxn) * dt
                 d_num += lam * m * vx1 * 0.5 * (vx1 + vxn)
@@ -620,24 +594,23 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             s.pos[i, 1] = ny
             s.vel[i, 0] = vxn
             s.vel[i, 1] = vyn
-            # gravity and the contact spring: work + energy change
-            err += m * (g_x * vbx - g * vby) * dt + m * (g * (ny - oy) - g_x * (nx - ox))
+            # the conservative particle forces: work + energy change; the others' work
+            err += fc.particle_work_error(forces, dt, vbx, vby, nx - ox, ny - oy)
+            d_part = fc.ledger_add(d_part, fc.particle_work(forces, dissipative, vbx, vby, dt))
             if ground:
                 # the contact (spring and dashpot, unresolved in time) as one element: what
                 # it dissipates is minus its work minus the change of its energy
                 d_cont -= f_n * vby * dt
-                if ny < 0.0:
-                    d_cont -= 0.5 * k_c * ny * ny
-                if oy < 0.0:
-                    d_cont += 0.5 * k_c * oy * oy
+                d_cont -= fc.ground_spring_energy(forces, ny)
+                d_cont += fc.ground_spring_energy(forces, oy)
             if i > lo:
                 # segment i-1: spring work + energy change, dashpot dissipation
                 err += (pgx * (pvbx - vbx) + pgy * (pvby - vby)) * dt
                 d_axial += ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
                 if same_chain:  # the last step's end is this step's start
-                    stretch_old = scr[i - 1, _LEND] - a0
+                    length_old = scr[i - 1, _LEND]
                 else:
-                    stretch_old = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2) - a0
+                    length_old = math.sqrt((ox - pox) ** 2 + (oy - poy) ** 2)
                 # segment i-1 at the end of the step: its stretch, and its geometry for
                 # the bending at the new positions (`axial.segment`'s numbers)
                 dx = nx - s.pos[i - 1, 0]
@@ -648,10 +621,9 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
                 bw[_B_EY, i - 1] = dy * inv
                 bw[_B_INV, i - 1] = inv
                 scr[i - 1, _LEND] = length
-                stretch_new = length - a0
-                err += 0.5 * k_a * (stretch_new * stretch_new - stretch_old * stretch_old)
+                err += fc.segment_energy_change(forces, length_old, length)
             if ground and (ny < 0.0 or f_n > 0.0) and not (s.flags[i] & LANDED):
-                _log_landing(s, i, t + dt, gap)
+                log_landing(s, i, t + dt, gap)
             pgx = gsx
             pgy = gsy
             ptd = tdt
@@ -663,113 +635,34 @@ def advance(s, p, nsteps, scheme, restitution, scr, bw, sleep=None):
             poy = oy
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
-            d_bend2, _ = _bending(s.pos, s.vel, n, p, bw, awake, GEOMETRY)
+            d_bend2, _ = _bending(s.pos, s.vel, n, forces, bw, awake, GEOMETRY)
             w_bound += _kick(s, bw, scr, n, dt, m, True, awake)
-            d_bend = 0.5 * (d_bend + d_bend2)
-        book(s, d_axial, d_bend * dt, max_angle, d_num - err, d_fric, d_cont, w_bound)
+            d_bend = fc.ledger_mean(d_bend, d_bend2)
+        fc.book_segments(s, forces, fc.segment_ledger_of(forces, d_axial), 1.0)
+        fc.book_hinges(s, forces, d_bend, dt)
+        book(s, max_angle, d_num - err, w_bound)
+        fc.book_friction(s, forces, (d_fric,), 1.0)
+        fc.book_ground(s, forces, (d_cont,), 1.0)
+        fc.book_particles(s, forces, d_part, 1.0)
         n_last = n
         awake_last = awake
-        finish_step(s, p, t, v_feed, sleep)
+        finish_step(s, c, forces, t, v_feed, sleep)
     return OK
 
 
-@functools.lru_cache(maxsize=64)
-def restitution(zeta: float) -> float:
-    """Coefficient of restitution of the reference contact: a linear spring-dashpot with
-    damping ratio zeta whose force is clamped at zero (the ground never pulls).
-
-    Impact at speed u from y = 0: y(t) solves y'' + 2 zeta w y' + w^2 y = 0; contact ends
-    when the force -k y - c y' first reaches zero (or y returns to 0); e = y'(end) / u.
-    zeta = 0: 1 (elastic); zeta = 1: exp(-2) = 0.135; independent of k_c and m.
-    """
-    if zeta <= 0.0:
-        return 1.0
-    w = 1.0  # e does not depend on the frequency: time in units of 1/w
-
-    def state(t):
-        if zeta < 1.0:
-            wd = w * math.sqrt(1.0 - zeta * zeta)
-            y = -math.exp(-zeta * w * t) * math.sin(wd * t) / wd
-            v = -math.exp(-zeta * w * t) * (math.cos(wd * t) - zeta * w / wd * math.sin(wd * t))
-        elif zeta == 1.0:
-            y = -t * math.exp(-w * t)
-            v = -(1.0 - w * t) * math.exp(-w * t)
-        else:
-            r = w * math.sqrt(zeta * zeta - 1.0)
-            a1, a2 = -zeta * w + r, -zeta * w - r
-            y = -(math.exp(a1 * t) - math.exp(a2 * t)) / (a1 - a2)
-            v = -(a1 * math.exp(a1 * t) - a2 * math.exp(a2 * t)) / (a1 - a2)
-        return y, v
-
-    def force(t):  # per unit mass, with w = 1
-        y, v = state(t)
-        return -y - 2.0 * zeta * v
-
-    # the force starts at 2 zeta u > 0; find its first zero (before y returns to 0)
-    t, step = 0.0, 1e-3
-    while force(t + step) > 0.0 and state(t + step)[0] < 0.0:
-        t += step
-    lo, hi = t, t + step
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if force(mid) > 0.0 and state(mid)[0] < 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return max(0.0, state(hi)[1])
+restitution = contact.restitution_of  # the rebound of an impact (kept under its old name)
 
 
-class _ImplicitBase:
+class _ImplicitBase(Method):
     scheme = EULER
-    #: dt = auto: this fraction of the explicit bending kicks' stability limit ...
-    BENDING_FRACTION = 1.0 / 16.0
-    #: ... and at most a0 / (FEED_STEPS V0): FEED_STEPS steps per inserted particle.
-    FEED_STEPS = 40
-
-    @staticmethod
-    def bending_limit(d: Derived) -> float:
-        """Stability limit of the explicit bending kicks: K dt^2 + 2 C dt <= 4 m on the
-        transverse zig-zag (K = 16 k_b / a0^3, C = 16 c_b / a0^2)."""
-        a0 = d.spacing_lc * d.gravitobending_length
-        c_b = d.axial_damping / d.axial_stiffness * d.bending_stiffness / a0
-        return stability_limit(d.particle_mass, 16.0 * d.bending_stiffness / a0**3,
-                               16.0 * c_b / a0**2)
-
-    @staticmethod
-    def feed_limit(d: Derived) -> float:
-        """a0 / V0: the feed inserts at most one particle per step."""
-        a0 = d.spacing_lc * d.gravitobending_length
-        # g from l_c^3 = k_b / (m/a0 g);  V0 = Fr sqrt(g H)
-        g = d.bending_stiffness / (d.particle_mass / a0 * d.gravitobending_length**3)
-        v0 = d.froude * math.sqrt(g * d.height_lc * d.gravitobending_length)
-        return a0 / v0 if v0 > 0 else math.inf
 
     @classmethod
-    def auto_dt(cls, derived: Derived) -> float:
-        return min(cls.BENDING_FRACTION * cls.bending_limit(derived),
-                   cls.feed_limit(derived) / cls.FEED_STEPS)
-
-    #: Largest dt accepted, as a fraction of the bending kicks' stability limit: with the
-    #: ground, the one-step linearisation of the stage is less forgiving than the kicks (the
-    #: fed dynamic case goes unstable at 0.94 of it and creates energy at 1/2; measured).
-    MAX_FRACTION = 1.0 / 4.0
-
-    @classmethod
-    def max_dt(cls, derived: Derived) -> tuple[float, str]:
-        bend = cls.MAX_FRACTION * cls.bending_limit(derived)
-        feed = cls.feed_limit(derived)
-        if bend <= feed:
-            return bend, (f"{cls.MAX_FRACTION:g} x the stability limit of {cls.name}'s explicit "
-                          "bending kicks (transverse zig-zag mode), the margin its implicit "
-                          "stage needs at the ground (measured, docs/methods.md)")
-        return feed, "the feed inserts at most one particle per step: V0 dt <= a0"
-
-    @classmethod
-    def advance(cls, state, p, nsteps: int) -> int:
+    def advance(cls, state, c, model: Model, nsteps: int) -> int:
         cap = len(state.pos)
-        e = restitution(p[P_CN] / (2.0 * math.sqrt(p[P_KC] * p[P_MASS])))
-        return advance(state, p, nsteps, cls.scheme, e, np.empty((cap, N_SCRATCH)),
-                       np.empty((N_BENDING_ROWS, cap)), sleep_arg(p))
+        k = model.constants(contact)
+        e = contact.restitution(k) if k is not None else 1.0
+        return advance(state, c, model.forces, nsteps, cls.scheme, e,
+                       np.empty((cap, N_SCRATCH)), np.empty((N_BENDING_ROWS, cap)), sleep_arg(c))
 
 
 class ImplicitEuler(_ImplicitBase):
@@ -796,8 +689,3 @@ class ImplicitMidpoint(_ImplicitBase):
     name = "implicit-midpoint"
     order = 2
     scheme = MIDPOINT
-    #: Largest dt accepted, as a fraction of the bending kicks' limit: where the midpoint
-    #: particles meet the backward-Euler ones at the ground, a hard impact (a strip standing
-    #: on the ground, its top set moving at 1 m/s) goes unstable above ~1/8 of it (measured,
-    #: bench/pyelastica_compare.py set-up: stable at 4e-5 s, unstable at 8e-5 s, a0 = 4 mm).
-    MAX_FRACTION = 1.0 / 8.0

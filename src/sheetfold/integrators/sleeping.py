@@ -21,7 +21,7 @@ cannot reach the awake sheet through the stuck run.  Freezing stops that ringing
 kinetic energy goes to the ledger as ``dissipated_sleeping``, and the stored energy of
 the frozen sheet stays in the budget unchanged.
 
-The boundary is re-placed every ``P_SLEEP_EVERY`` steps.  If a buffer particle moves (the
+The boundary is re-placed every ``sleep_every`` steps.  If a buffer particle moves (the
 run was pushed), the sheet wakes down to the next stuck run below.
 """
 
@@ -29,19 +29,19 @@ from __future__ import annotations
 
 from numba import njit
 
-from ..state import (A_D_SLEEPING, C_ASLEEP, C_N, C_STEPS, C_TOUCHDOWNS, HELD_X, HELD_Y,
-                     P_MASS, P_SLEEP_EVERY, P_SLEEP_MARGIN, P_SLEEP_SPEED)
+from ..state import (A_D_SLEEPING, C_ASLEEP, C_N, C_REMOVED, C_STEPS, C_TOUCHDOWNS, HELD_X,
+                     HELD_Y)
 
 #: particles of the run that are asleep (the fixed end and the one behind it)
 _ASLEEP_IN_RUN = 2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def after_step(s, p):
+def after_step(s, c):
     """Called by the integrators after each step: re-places the boundary when it is due.
     (The kernels read the boundary, ``counts[C_ASLEEP]``, at the start of a step.)"""
-    if p[P_SLEEP_SPEED] > 0.0 and s.counts[C_STEPS] % int(p[P_SLEEP_EVERY]) == 0:
-        update(s, p)
+    if c.sleep_speed > 0.0 and s.counts[C_STEPS] % int(c.sleep_every) == 0:
+        update(s, c)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -68,12 +68,12 @@ def _run_below(s, top, bottom, run, v2):
 
 
 @njit(cache=True, error_model="numpy")
-def update(s, p):
+def update(s, c):
     """Re-place the sleep boundary now; returns the first awake particle."""
     n = s.counts[C_N]
     a = s.counts[C_ASLEEP]
-    run = max(int(p[P_SLEEP_MARGIN]), _ASLEEP_IN_RUN + 3)
-    v2 = p[P_SLEEP_SPEED] * p[P_SLEEP_SPEED]
+    run = max(int(c.sleep_margin), _ASLEEP_IN_RUN + 3)
+    v2 = c.sleep_speed * c.sleep_speed
     if a > 0:
         for i in range(a, min(a + run - _ASLEEP_IN_RUN, n)):
             if not _stuck(s, i, v2):  # the buffer moved: wake to the next run below
@@ -84,11 +84,12 @@ def update(s, p):
     k = min(s.counts[C_TOUCHDOWNS], s.events.shape[0])
     if k < 2:
         return a
-    behind = int(s.events[k - 2, 1]) - 1  # the last particle of the folds measured
+    # the last particle of the folds measured (the log's indices are global)
+    behind = int(s.events[k - 2, 1]) - s.counts[C_REMOVED] - 1
     start = _run_below(s, behind, a, run, v2)
     new = start + _ASLEEP_IN_RUN
     if start >= 0 and new > a:
-        half_m = 0.5 * p[P_MASS]
+        half_m = 0.5 * c.mass
         for i in range(a, new):
             s.acc[A_D_SLEEPING] += half_m * (s.vel[i, 0] ** 2 + s.vel[i, 1] ** 2)
             s.vel[i, 0] = 0.0

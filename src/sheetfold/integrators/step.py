@@ -1,0 +1,108 @@
+"""What every integrator's step shares: segment and hinge kinematics, the step's end.
+
+What a segment or hinge *is* at a configuration (its direction, length, turning angle
+and their rates) is kinematics, shared by all integrators; what it *does* is its force
+module's (:mod:`sheetfold.forces`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, types
+from numba.extending import intrinsic
+
+from .. import feeding
+from ..forces import bending
+from ..forces.compose import _plus  # noqa: F401  (re-exported for the kernels' sums)
+from ..state import (A_D_NUMERICAL, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_REMOVED,
+                     C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, LANDED)
+from . import sleeping
+
+
+@intrinsic
+def larger(typingctx, a, b):
+    """``max(a, b)`` for a loop's running maximum, as a reduction the compiler vectorises
+    (the no-NaN flag: a NaN angle, of a sheet that blew up, need not propagate)."""
+    def codegen(context, builder, sig, args):
+        flags = ("nnan", "nsz")
+        above = builder.fcmp_ordered(">", args[0], args[1], flags=flags)
+        return builder.select(above, args[0], args[1], flags=flags)
+    return types.float64(types.float64, types.float64), codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment(pos, vel, j):
+    """Segment j (particles j, j+1): unit vector (ex, ey), 1/l, l and stretching rate."""
+    dx = pos[j + 1, 0] - pos[j, 0]
+    dy = pos[j + 1, 1] - pos[j, 1]
+    length = math.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / length
+    ex = dx * inv
+    ey = dy * inv
+    rate = (vel[j + 1, 0] - vel[j, 0]) * ex + (vel[j + 1, 1] - vel[j, 1]) * ey
+    return ex, ey, inv, length, rate
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hinge(vel, i, e1x, e1y, inv_l1, e2x, e2y, inv_l2, theta):
+    """The hinge at particle i from its arms (unit vectors, 1/l) and its angle theta:
+    (theta_dot, w1, w2), w1 and w2 the normal relative velocities of the arms.
+
+    d theta / d r_{i-1} = perp(e1) / l1,  d theta / d r_{i+1} = perp(e2) / l2,
+    perp(e) = (-e_y, e_x).
+    """
+    w1 = -e1y * (vel[i - 1, 0] - vel[i, 0]) + e1x * (vel[i - 1, 1] - vel[i, 1])
+    w2 = -e2y * (vel[i + 1, 0] - vel[i, 0]) + e2x * (vel[i + 1, 1] - vel[i, 1])
+    return w1 * inv_l1 + w2 * inv_l2, w1, w2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def angle(e1x, e1y, e2x, e2y):
+    """Signed turning angle between two unit vectors."""
+    return bending.unit_angle(e1x, e1y, e2x, e2y)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def book(s, max_angle, d_num, w_bound):
+    """Add a step's integrator ledger increments (J) and its largest bending angle."""
+    if max_angle > s.acc[A_MAX_ANGLE]:
+        s.acc[A_MAX_ANGLE] = max_angle
+    s.acc[A_D_NUMERICAL] += d_num
+    s.acc[A_W_BOUNDARY] += w_bound
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def finish_step(s, c, forces, t, v_feed, sleep):
+    """The end of a step of every method: the clock, the fed length and the insertion of a
+    fed particle, the sleep boundary (``sleep``: None or True)."""
+    dt = c.dt
+    s.acc[A_TIME] = t + dt
+    s.counts[C_STEPS] += 1
+    if c.feeding > 0.0:
+        s.acc[A_FED] += v_feed * dt
+        feeding.insert_if_due(s, c, forces)
+    if sleep is not None:
+        sleeping.after_step(s, c)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def log_landing(s, i, t, gap):
+    """Mark particle i landed; a touchdown is logged if it lands more than ``gap``
+    particles above the highest landed one (a new fold, not the sheet's own contact)."""
+    s.flags[i] = s.flags[i] | LANDED
+    top_landed = s.counts[C_TOP_LANDED]
+    if i > top_landed + gap:
+        k = s.counts[C_TOUCHDOWNS]
+        if k < s.events.shape[0]:
+            s.events[k, 0] = t
+            s.events[k, 1] = i + s.counts[C_REMOVED]
+        s.counts[C_TOUCHDOWNS] = k + 1
+    if i > top_landed:
+        s.counts[C_TOP_LANDED] = i
+
+
+def sleep_arg(c) -> bool | None:
+    """The kernels' ``sleep`` argument: True when sleeping is on, else None (numba then
+    compiles the kernel without the sleeping code)."""
+    return True if c.sleep_speed > 0.0 else None
