@@ -64,7 +64,7 @@ def held_count(problem: Problem) -> int:
     return 2 if problem.numerics.options.feed_boundary == "clamped" else 1
 
 
-def initial_state(problem: Problem) -> tuple[st.State, st.Constants, Model]:
+def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
     """The start-up configuration, the integrators' constants and the model of a fed-sheet run."""
     sheet, feed, num = problem.sheet, problem.feed, problem.numerics
     a0 = num.spacing

@@ -46,7 +46,7 @@ class Result:
     status: str  #: "completed", "interrupted" or "unstable"
     message: str
     state: st.State
-    constants: st.Constants  #: the integrators' constants
+    constants: np.record  #: the integrators' constants (:class:`state.Constants`)
     model: Model  #: the forces and their constants
     frames: io.MemoryFrames | None
     summary: dict[str, Any]
@@ -78,7 +78,7 @@ class _Clock:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _check(s: st.State, c: st.Constants, model: Model, e: dict[str, float],
+def _check(s: st.State, c: np.record, model: Model, e: dict[str, float],
            stored0: float) -> str | None:
     """A message if the state has gone unstable, else None."""
     n = s.n
@@ -106,7 +106,7 @@ def _check(s: st.State, c: st.Constants, model: Model, e: dict[str, float],
     return None
 
 
-def _drive(s: st.State, c: st.Constants, model: Model, method, clock: _Clock, sink,
+def _drive(s: st.State, c: np.record, model: Model, method, clock: _Clock, sink,
            stored0: float,
            progress=None, on_frame: Callable[[st.State], None] | None = None,
            stop: Callable[[st.State], str | None] | None = None,
@@ -152,7 +152,7 @@ def _drive(s: st.State, c: st.Constants, model: Model, method, clock: _Clock, si
     return s, "completed", "completed"
 
 
-def _stats(s: st.State, c: st.Constants, clock: _Clock) -> dict[str, Any]:
+def _stats(s: st.State, c: np.record, clock: _Clock) -> dict[str, Any]:
     steps = int(s.counts[st.C_STEPS])
     ns = 1e9 * clock.wall / clock.particle_steps if clock.particle_steps else math.nan
     return {

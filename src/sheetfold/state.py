@@ -33,29 +33,52 @@ LANDED = np.uint8(4)
 FED = np.uint8(8)  # held by the feed (moves with it, released when pushed below it)
 
 
-class Constants(NamedTuple):
-    """What the integrators themselves need (the forces' constants are their modules')."""
+class Constants:
+    """What the integrators themselves need (the forces' constants are their modules').
 
-    a0: float  #: rest spacing [m]
-    mass: float  #: particle mass [kg]
-    dt: float  #: time step [s]
-    lam: float  #: numerical damping per step (Eq. 8)
-    feeding: float  #: 1: a feed inserts particles (0: a general chain)
-    feed_x: float  #: where a new particle is inserted [m]
-    feed_y: float
-    v0: float  #: feed speed [m/s]
-    ramp_time: float  #: duration of the start-up speed ramp [s]
-    insert_matched: float  #: 1: a new segment as long as the one below it
-    feed_held: float  #: particles held by the feed (1 pinned, 2 clamped)
-    touch_gap: float  #: particles beyond the highest landed one that make a new touchdown
-    sleep_speed: float  #: sleeping: at rest below this speed [m/s]; 0 = off
-    sleep_margin: float  #: sleeping: particles of the stuck run kept awake
-    sleep_every: float  #: sleeping: steps between placements of the boundary
+    ``Constants(a0=..., mass=..., ...)`` returns one numpy record with these named fields
+    (all float64); the kernels read ``c.dt``, ``c.mass``, ... .  A record, not a tuple of
+    registers: the kernels then load a constant where they use it, and the compiler's
+    fast-math freedom (a division by a hoisted constant turned into a multiplication by its
+    reciprocal) is used exactly as with the flat parameter array of earlier versions, so
+    their results are bit for bit the same.
+    """
+
+    FIELDS = (
+        ("a0", "rest spacing [m]"),
+        ("mass", "particle mass [kg]"),
+        ("dt", "time step [s]"),
+        ("lam", "numerical damping per step (Eq. 8)"),
+        ("feeding", "1: a feed inserts particles (0: a general chain)"),
+        ("feed_x", "where a new particle is inserted [m]"),
+        ("feed_y", ""),
+        ("v0", "feed speed [m/s]"),
+        ("ramp_time", "duration of the start-up speed ramp [s]"),
+        ("insert_matched", "1: a new segment as long as the one below it"),
+        ("feed_held", "particles held by the feed (1 pinned, 2 clamped)"),
+        ("touch_gap", "particles beyond the highest landed one that make a new touchdown"),
+        ("sleep_speed", "sleeping: at rest below this speed [m/s]; 0 = off"),
+        ("sleep_margin", "sleeping: particles of the stuck run kept awake"),
+        ("sleep_every", "sleeping: steps between placements of the boundary"),
+    )
+    DTYPE = np.dtype([(name, np.float64) for name, _ in FIELDS])
+
+    def __new__(cls, **values: float) -> np.record:  # type: ignore[misc]
+        missing = {name for name, _ in cls.FIELDS} - set(values)
+        unknown = set(values) - {name for name, _ in cls.FIELDS}
+        if missing or unknown:
+            raise TypeError(f"Constants: missing {sorted(missing)}, unknown {sorted(unknown)}")
+        record = np.zeros(1, dtype=cls.DTYPE).view(np.recarray)
+        for name, value in values.items():
+            record[name] = value
+        return record[0]
 
     @classmethod
-    def chain(cls, a0: float, mass: float, dt: float, lam: float) -> "Constants":
+    def chain(cls, a0: float, mass: float, dt: float, lam: float) -> np.record:
         """A general chain: no feed, no touchdown log, no sleeping."""
-        return cls(a0, mass, dt, lam, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9, 0.0, 0.0, 0.0)
+        return cls(a0=a0, mass=mass, dt=dt, lam=lam, feeding=0.0, feed_x=0.0, feed_y=0.0,
+                   v0=0.0, ramp_time=0.0, insert_matched=0.0, feed_held=0.0, touch_gap=1e9,
+                   sleep_speed=0.0, sleep_margin=0.0, sleep_every=0.0)
 
 
 # -- acc: running floating-point state ---------------------------------------------------------

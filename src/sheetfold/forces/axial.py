@@ -44,7 +44,7 @@ def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
 @njit(cache=True, error_model="numpy", inline="always")
 def tension(k, length, rate):
     """Tension of a segment of this length stretching at this rate; the dashpot's power."""
-    return k.k_a * (length - k.a0) + k.c_a * rate, (k.c_a * rate * rate,)
+    return k.k_a * (length - k.a0) + k.c_a * rate, k.c_a * rate * rate
 
 
 @njit(cache=True, error_model="numpy", inline="always")

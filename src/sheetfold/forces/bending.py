@@ -102,7 +102,7 @@ def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
 
 @njit(cache=True, error_model="numpy", inline="always")
 def shears(k, theta, theta_dot, w1, w2, inv_l1, inv_l2):
-    """The element at an interior particle: (s1, s2, (power,)).
+    """The element at an interior particle: (s1, s2, power).
 
     ``theta`` its turning angle, ``theta_dot`` = w1 / l1 + w2 / l2 its rate, w1, w2 the
     normal relative velocities of its lower and upper arm, 1/l1, 1/l2 their inverse
@@ -114,9 +114,9 @@ def shears(k, theta, theta_dot, w1, w2, inv_l1, inv_l2):
     if k.paper_form > 0.0:
         # Eq. 3: both levers a0 (1 + eps_i) = l2;  Eq. 5: both levers a0.
         s1 = k.k_b * theta * k.inv_a0 * inv_l2 + k.c_b * theta_dot * k.inv_a0
-        return s1, s1, (k.c_b * theta_dot * k.inv_a0 * (w1 + w2),)
+        return s1, s1, k.c_b * theta_dot * k.inv_a0 * (w1 + w2)
     moment = k.k_b * theta * k.inv_a0 + k.c_b * theta_dot
-    return moment * inv_l1, moment * inv_l2, (k.c_b * theta_dot * theta_dot,)
+    return moment * inv_l1, moment * inv_l2, k.c_b * theta_dot * theta_dot
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -95,16 +95,24 @@ def _hook(kind: str, args: str, body: Callable[[list[tuple[int, ModuleType]]], l
 
 def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False) -> list[str]:
     """Lines that add the ``n`` results of ``call`` (formatted with the module index) over
-    the modules in order, the first module's as it is (bit for bit what one module gives);
-    with ``ledger`` each call also returns a ledger tuple, and those are concatenated."""
+    the modules in order, the first module's as it is (bit for bit what one module gives).
+
+    With ``ledger``, each call also returns its module's ledger increments, one trailing
+    scalar per ``LEDGER`` entry, and the hook returns them as one tuple (built outside any
+    branch of the modules: a tuple flowing out of a branch stops the loop vectorising).
+    """
     if not mods:
         return [f"return {fallback}"]
-    names = [f"r{j}" for j in range(n)] + (["led"] if ledger else [])
-    lines = []
-    for k, (i, _) in enumerate(mods):
+    names = [f"r{j}" for j in range(n)]
+    lines, ledger_terms = [], []
+    for k, (i, m) in enumerate(mods):
         own = [f"{v}_{i}" for v in names]
-        lines.append(f"{', '.join(own)} = {call.format(i=i)}")
+        entries = [f"l{e}_{i}" for e in range(len(m.LEDGER))] if ledger else []
+        lines.append(f"{', '.join(own + entries)} = {call.format(i=i)}")
         lines += [f"{v} = {v}_{i}" if k == 0 else f"{v} = {v} + {v}_{i}" for v in names]
+        ledger_terms += entries
+    if ledger:
+        names.append(f"({', '.join(ledger_terms)}{',' if ledger_terms else ''})")
     return lines + [f"return {', '.join(names)}"]
 
 

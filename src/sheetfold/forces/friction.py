@@ -28,14 +28,14 @@ KINETIC = 1
 
 class Constants(NamedTuple):
     mu_f: float  #: Coulomb coefficient
-    model: float  #: STICK or KINETIC
+    model: int  #: STICK or KINETIC (an int: converting a float in the particle loop stops it vectorising)
 
 
 def constants(setup) -> Constants | None:
     if not setup.ground:
         return None
     return Constants(setup.numerics.friction,
-                     float(STICK if setup.numerics.options.friction_model == "stick" else KINETIC))
+                     STICK if setup.numerics.options.friction_model == "stick" else KINETIC)
 
 
 def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
@@ -50,7 +50,7 @@ def force(k, f_n, v_trial, mass, dt):
     with every other force applied.  Every case is evaluated and one selected (no
     branches: the integrators' particle loops vectorise).
     """
-    return friction_force(f_n, v_trial, mass, dt, k.mu_f, int(k.model))
+    return friction_force(f_n, v_trial, mass, dt, k.mu_f, k.model)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
