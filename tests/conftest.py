@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sheetfold import config
-from sheetfold import state as st
+from sheetfold.forces import axial, bending
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,17 +23,13 @@ def fast_problem(*overrides: str):
     return config.load(ROOT / "examples" / "dynamic.toml", [*FAST, *overrides])
 
 
-@pytest.fixture
-def unit_params():
-    """Kernel parameters in natural units (a0 = k_a = k_b = m = 1), no ground or gravity."""
-    p = np.zeros(st.P_SIZE)
-    p[st.P_A0] = 1.0
-    p[st.P_KA] = 1.0
-    p[st.P_KB] = 1.0
-    p[st.P_MASS] = 1.0
-    p[st.P_DT] = 1e-3
-    p[st.P_TOUCH_GAP] = 1e9
-    return p
+def unit_forces(k_a: float = 1.0, k_b: float = 1.0, c_a: float = 0.0, c_b: float = 0.0,
+                paper: bool = False) -> tuple:
+    """A model's segment and hinge forces in natural units (a0 = 1), no ground or gravity:
+    the tuple of module constants the kernels take."""
+    return (axial.Constants(a0=1.0, k_a=k_a, c_a=c_a),
+            bending.Constants(a0=1.0, inv_a0=1.0, k_b=k_b, c_b=c_b,
+                              paper_form=1.0 if paper else 0.0))
 
 
 def bent_chain(n: int = 8, seed: int = 0, strain: float = 0.05) -> np.ndarray:

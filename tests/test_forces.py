@@ -7,17 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from sheetfold import state as st
-from sheetfold.forces import axial, bending, contact, gravity
+from sheetfold.forces import axial, bending, contact, friction, gravity
 from sheetfold.integrators.semi_implicit import internal_forces
 
-from conftest import bent_chain
+from conftest import bent_chain, unit_forces
 
 
-def elastic_energy(pos, p):
+def elastic_energy(pos, forces):
     n = len(pos)
-    return (axial.energy(pos, n, p[st.P_A0], p[st.P_KA])
-            + bending.energy(pos, n, p[st.P_A0], p[st.P_KB]))
+    return axial.energy(forces[0], pos, n) + bending.energy(forces[1], pos, n)
 
 
 def numerical_gradient(fun, pos, h=1e-6):
@@ -31,30 +29,29 @@ def numerical_gradient(fun, pos, h=1e-6):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_elastic_forces_are_minus_the_energy_gradient(unit_params, seed):
+def test_elastic_forces_are_minus_the_energy_gradient(seed):
     # Central differences with h = 1e-6 have truncation error ~h^2 * E''' ~ 1e-12 and
     # round-off ~eps * E / h ~ 1e-10 in these unit-scale numbers: 1e-7 is a safe bound
     # that a wrong lever (1/a0 instead of 1/l) or sign would exceed by 1e4.
     pos = bent_chain(9, seed)
-    force, _, _ = internal_forces(pos, np.zeros_like(pos), unit_params)
-    grad = numerical_gradient(lambda x: elastic_energy(x, unit_params), pos)
+    forces = unit_forces()
+    force, _, _ = internal_forces(pos, np.zeros_like(pos), forces)
+    grad = numerical_gradient(lambda x: elastic_energy(x, forces), pos)
     np.testing.assert_allclose(force, -grad, atol=1e-7)
 
 
-def test_each_force_alone_matches_its_energy(unit_params):
+def test_each_force_alone_matches_its_energy():
     pos = bent_chain(7, 5)
-    for key in (st.P_KA, st.P_KB):
-        p = unit_params.copy()
-        p[st.P_KB if key == st.P_KA else st.P_KA] = 0.0
+    for p in (unit_forces(k_b=0.0), unit_forces(k_a=0.0)):
         force, _, _ = internal_forces(pos, np.zeros_like(pos), p)
         grad = numerical_gradient(lambda x: elastic_energy(x, p), pos)
         assert np.abs(force).max() > 1e-3  # the force is really there
         np.testing.assert_allclose(force, -grad, atol=1e-7)
 
 
-def test_paper_form_equals_gradient_only_when_unstretched(unit_params):
-    p_paper = unit_params.copy()
-    p_paper[st.P_BENDING_PAPER] = 1.0
+def test_paper_form_equals_gradient_only_when_unstretched():
+    unit_params = unit_forces()
+    p_paper = unit_forces(paper=True)
     unstretched = bent_chain(8, 3, strain=0.0)
     f_grad, _, _ = internal_forces(unstretched, np.zeros_like(unstretched), unit_params)
     f_paper, _, _ = internal_forces(unstretched, np.zeros_like(unstretched), p_paper)
@@ -66,16 +63,9 @@ def test_paper_form_equals_gradient_only_when_unstretched(unit_params):
     assert 1e-3 < np.abs(f_paper - f_grad).max() < 0.2
 
 
-def _viscous_params(unit_params):
-    p = unit_params.copy()
-    p[st.P_CA] = 0.7
-    p[st.P_CB] = 0.3
-    return p
-
-
-def test_internal_forces_have_zero_net_force_and_torque(unit_params):
+def test_internal_forces_have_zero_net_force_and_torque():
     # Internal forces of a closed system: sum F = 0 and sum r x F = 0 to round-off.
-    p = _viscous_params(unit_params)
+    p = unit_forces(c_a=0.7, c_b=0.3)
     pos = bent_chain(12, 7)
     vel = np.random.default_rng(1).normal(size=pos.shape)
     force, _, _ = internal_forces(pos, vel, p)
@@ -85,18 +75,18 @@ def test_internal_forces_have_zero_net_force_and_torque(unit_params):
     assert abs(torque) < 1e-11
 
 
-def test_rigid_motions_produce_no_internal_force(unit_params):
-    p = _viscous_params(unit_params)
-    p[st.P_KA] = p[st.P_KB] = 0.0  # dampers only
+def test_rigid_motions_produce_no_internal_force():
+    p = unit_forces(k_a=0.0, k_b=0.0, c_a=0.7, c_b=0.3)  # dampers only
     pos = bent_chain(10, 4)
     omega, v0 = 0.8, np.array([0.3, -1.1])
     rigid = v0 + omega * np.column_stack([-pos[:, 1], pos[:, 0]])  # V + omega x r
-    force, p_axial, p_bend = internal_forces(pos, rigid, p)
+    force, (p_axial,), (p_bend,) = internal_forces(pos, rigid, p)
     np.testing.assert_allclose(force, 0.0, atol=1e-12)
     assert abs(p_axial) < 1e-12 and abs(p_bend) < 1e-12
 
 
-def test_elastic_forces_are_objective(unit_params):
+def test_elastic_forces_are_objective():
+    unit_params = unit_forces()
     # Rotating and translating the configuration rotates the forces with it.
     pos = bent_chain(9, 6)
     c, s = math.cos(1.1), math.sin(1.1)
@@ -107,27 +97,24 @@ def test_elastic_forces_are_objective(unit_params):
     np.testing.assert_allclose(f1, f0 @ rot.T, atol=1e-12)
 
 
-def test_damper_power_is_the_work_of_the_viscous_forces(unit_params):
+def test_damper_power_is_the_work_of_the_viscous_forces():
     # Rayleigh: the reported dissipation equals -sum F_visc . v and is positive.
-    p = _viscous_params(unit_params)
-    p[st.P_KA] = p[st.P_KB] = 0.0
+    p = unit_forces(k_a=0.0, k_b=0.0, c_a=0.7, c_b=0.3)
     pos = bent_chain(10, 8)
     vel = np.random.default_rng(3).normal(size=pos.shape)
-    force, p_axial, p_bend = internal_forces(pos, vel, p)
+    force, (p_axial,), (p_bend,) = internal_forces(pos, vel, p)
     assert p_axial > 0 and p_bend > 0
     assert -np.sum(force * vel) == pytest.approx(p_axial + p_bend, rel=1e-12)
 
 
-def test_viscous_bending_matches_appendix_a_moment(unit_params):
+def test_viscous_bending_matches_appendix_a_moment():
     # A three-particle hinge opening at rate theta_dot: the viscous moment mu I theta_dot / a0
     # (Eq. A5) = c_b theta_dot gives end forces c_b theta_dot / a0 (Eq. 5) for a0 = 1.
-    p = unit_params.copy()
-    p[st.P_KA] = p[st.P_KB] = 0.0
-    p[st.P_CB] = 2.0
+    p = unit_forces(k_a=0.0, k_b=0.0, c_b=2.0)
     pos = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
     rate = 0.5
     vel = np.array([[0.0, -rate / 2], [0.0, 0.0], [0.0, -rate / 2]])  # theta_dot = rate
-    force, _, p_bend = internal_forces(pos, vel, p)
+    force, _, (p_bend,) = internal_forces(pos, vel, p)
     assert force[0, 1] == pytest.approx(2.0 * rate)  # resists the closing, 1/l = 1
     assert p_bend == pytest.approx(2.0 * rate**2)
 
@@ -140,34 +127,36 @@ def test_fast_angle_matches_atan2():
 
 
 def test_contact_is_a_penalty_spring_that_never_pulls():
-    k_c, c_n = 1e6, 50.0
-    assert contact.normal_force(1e-3, -1.0, k_c, c_n) == (0.0, 0.0)
-    f_n, dash = contact.normal_force(-1e-4, 0.0, k_c, c_n)
+    k = contact.Constants(k_c=1e6, c_n=50.0, damping_ratio=0.0)
+    assert contact.normal_force(k, 1e-3, -1.0) == (0.0, 0.0)
+    f_n, dash = contact.normal_force(k, -1e-4, 0.0)
     assert f_n == pytest.approx(100.0) and dash == 0.0
     # leaving fast: the dashpot would pull, the clamp keeps f_n >= 0
-    f_n, dash = contact.normal_force(-1e-4, 10.0, k_c, c_n)
+    f_n, dash = contact.normal_force(k, -1e-4, 10.0)
     assert f_n == 0.0 and dash == pytest.approx(-100.0)
     # the spring energy's gradient is the force
     pos = np.array([[0.0, -2e-4], [1.0, 1.0]])
     h = 1e-9
-    e = lambda y: contact.energy(np.array([[0.0, y], [1.0, 1.0]]), 2, k_c)
+    e = lambda y: contact.energy(k, np.array([[0.0, y], [1.0, 1.0]]), 2)
+    spring = k._replace(c_n=0.0)
     assert -(e(-2e-4 + h) - e(-2e-4 - h)) / (2 * h) == pytest.approx(
-        contact.normal_force(pos[0, 1], 0.0, k_c, 0.0)[0], rel=1e-6)
+        contact.normal_force(spring, pos[0, 1], 0.0)[0], rel=1e-6)
 
 
 def test_friction_bound_and_stick():
     m, dt, mu = 2.0, 1e-3, 0.5
     # within the bound: exactly the force that stops the particle this step
-    assert contact.friction_force(10.0, 1e-3, m, dt, mu, contact.STICK) == pytest.approx(-2.0)
+    assert friction.friction_force(10.0, 1e-3, m, dt, mu, friction.STICK) == pytest.approx(-2.0)
     # beyond it: the bound, against the sliding direction
-    assert contact.friction_force(10.0, 1.0, m, dt, mu, contact.STICK) == -5.0
-    assert contact.friction_force(10.0, -1.0, m, dt, mu, contact.STICK) == 5.0
-    assert contact.friction_force(0.0, 1.0, m, dt, mu, contact.STICK) == 0.0
+    assert friction.friction_force(10.0, 1.0, m, dt, mu, friction.STICK) == -5.0
+    assert friction.friction_force(10.0, -1.0, m, dt, mu, friction.STICK) == 5.0
+    assert friction.friction_force(0.0, 1.0, m, dt, mu, friction.STICK) == 0.0
     # kinetic (paper-literal) law: always the bound
-    assert contact.friction_force(10.0, 1e-3, m, dt, mu, contact.KINETIC) == -5.0
+    assert friction.friction_force(10.0, 1e-3, m, dt, mu, friction.KINETIC) == -5.0
 
 
 def test_gravity_energy_gradient():
     pos = np.array([[0.3, 1.0], [2.0, -0.5]])
-    e = gravity.energy(pos, 2, 3.0, 0.5, 9.81)
+    k = gravity.Constants(mass=3.0, g=9.81, g_x=0.5, weight=3.0 * 9.81, pull=3.0 * 0.5)
+    e = gravity.energy(k, pos, 2)
     assert e == pytest.approx(3.0 * (9.81 * 0.5 - 0.5 * 2.3))
