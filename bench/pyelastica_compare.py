@@ -79,7 +79,7 @@ def sheetfold_limits():
     for method in ("reference", "fast"):
         num = sf.Numerics(method=method, spacing=A0, contact_stiffness_factor=K_FACTOR,
                           options=sf.Options(contact_damping_ratio=ZETA))
-        d = derive(sheet, sf.Feed(speed=V0), num)
+        d = derive(sheet, sf.Feed(height=sf.params.FREE_CHAIN_FEED.height, speed=V0), num)
         limit, why = METHODS[method].max_dt(d)
         out[method] = {"max_dt": limit, "why": why, "auto_dt": METHODS[method].auto_dt(d)}
     return out
@@ -203,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     import sheetfold as sf
 
     d = derive(sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G),
-               sf.Feed(speed=V0), sf.Numerics(method="fast", spacing=A0))
+               sf.Feed(height=sf.params.FREE_CHAIN_FEED.height, speed=V0),
+               sf.Numerics(method="fast", spacing=A0))
     bend = METHODS["fast"].bending_limit(d)
     out["sheetfold_fast_bending_limit"] = bend
     sf_max = largest_stable_dt(lambda T, dt: sf_probe(T, dt, True), 1e-6, bend, probe)

@@ -53,7 +53,7 @@ BAD = [
     (["sheet.youngs_modulus=0"], "sheet.youngs_modulus", "> 0"),
     (["sheet.thickness=-1e-4"], "sheet.thickness", "> 0"),
     (["sheet.density=nan"], "sheet.density", "finite"),
-    (["feed.height_lc=0"], "feed.height", "> 0"),
+    (["feed.height_lc=0"], "feed.height_lc", "> 0"),
     (["feed.froude=-0.5"], "feed.froude", "> 0"),
     (["sheet.viscosity_ratio=-1"], "sheet.viscosity_ratio", ">= 0"),
     (["numerics.numerical_damping=-0.1"], "numerics.numerical_damping", ">= 0"),

@@ -18,7 +18,7 @@ SHEET = sf.Sheet()  # paper: E = 300 MPa, h = 100 um, rho = 400
 def resting_strip(n=4, a0=0.004):
     chain = Chain.straight(n, (n - 1) * a0)
     num = sf.Numerics(spacing=a0, friction=0.5)
-    d = sf.params.derive(SHEET, sf.Feed(), num)
+    d = sf.params.derive(SHEET, sf.params.FREE_CHAIN_FEED, num)
     pos = chain.positions.copy()
     pos[:, 1] = -d.particle_mass * SHEET.gravity / d.contact_stiffness  # equilibrium depth
     return Chain(pos, spacing=a0), num

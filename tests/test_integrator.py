@@ -12,7 +12,7 @@ import sheetfold as sf
 from sheetfold import state as st
 from sheetfold.chain import Chain, pack_params
 from sheetfold.integrators.semi_implicit import advance
-from sheetfold.params import derive
+from sheetfold.params import FREE_CHAIN_FEED, derive
 
 PAPER = sf.Sheet(youngs_modulus=4e9, thickness=0.1, density=500.0, width=0.1)
 
@@ -48,7 +48,7 @@ def energy_error(dt, duration=2e-3):
 def test_energy_is_conserved_to_first_order_in_dt():
     # Symplectic Euler: no drift, and an energy error bounded by C dt.  Halving dt must
     # halve it: the ratio is 2 for a first-order method (4 would mean second order).
-    d = derive(PAPER, sf.Feed(), sf.Numerics(spacing=0.05), ground=False)
+    d = derive(PAPER, FREE_CHAIN_FEED, sf.Numerics(spacing=0.05), ground=False)
     dt = 0.4 * d.dt_stable
     e1, total = energy_error(dt)
     e2, _ = energy_error(dt / 2)
@@ -67,7 +67,7 @@ def test_stability_limit_is_where_the_scheme_blows_up():
                      viscosity=2e5)
     chain = Chain.straight(41, 1.0)
     num = sf.Numerics(spacing=chain.spacing)
-    d = derive(sheet, sf.Feed(), num, ground=False)
+    d = derive(sheet, FREE_CHAIN_FEED, num, ground=False)
     growth = {}
     for factor in (0.98, 1.1):
         dt = factor * d.dt_stable

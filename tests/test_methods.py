@@ -20,7 +20,7 @@ from sheetfold.forces import contact
 from sheetfold.integrators import METHODS
 from sheetfold.integrators import implicit
 from sheetfold.integrators.implicit import ImplicitMidpoint, _contact_force, restitution
-from sheetfold.params import derive
+from sheetfold.params import FREE_CHAIN_FEED, derive
 
 from conftest import ROOT, fast_problem
 
@@ -35,7 +35,7 @@ def test_fast_names_a_stiff_method():
     for name in STIFF:
         m = METHODS[name]
         assert m.name == name and m.order in (1, 2)
-        d = derive(SHEET, sf.Feed(), sf.Numerics(method=name, spacing=A0))
+        d = derive(SHEET, FREE_CHAIN_FEED, sf.Numerics(method=name, spacing=A0))
         limit, why = m.max_dt(d)
         # dt is set by bending (or feeding), not by the stiff terms: far above the reference
         assert m.auto_dt(d) < limit and limit > 50 * d.dt_stable and "bending" in why
@@ -84,7 +84,7 @@ def test_midpoint_conserves_energy_to_second_order():
     # Undamped chain, dt 4-9 times the reference's stability limit: the energy error is
     # tiny, bounded, and falls ~4x when dt halves (second order).  (The reference's, at
     # half its limit: ~1e-3.)
-    d = derive(SHEET, sf.Feed(), sf.Numerics(spacing=A0), ground=False)
+    d = derive(SHEET, FREE_CHAIN_FEED, sf.Numerics(spacing=A0), ground=False)
     errs = []
     for dt in (4e-5, 2e-5):
         assert dt > 4 * d.dt_stable
@@ -119,7 +119,7 @@ def test_stability_is_set_by_bending_not_by_the_stiff_terms(method):
     # above it.
     chain = Chain.straight(41, 40 * A0)
     num = sf.Numerics(method=method, spacing=A0)
-    d = derive(SHEET, sf.Feed(), num, ground=False)
+    d = derive(SHEET, FREE_CHAIN_FEED, num, ground=False)
     limit = METHODS[method].bending_limit(d)  # (no ground: nothing else limits)
     assert limit > 50 * d.dt_stable
     growth = {}
@@ -266,7 +266,7 @@ def test_impact_rebounds_like_the_resolved_reference(zeta):
     out = {}
     for method in ["reference", *STIFF]:
         num = sf.Numerics(method=method, spacing=A0, options=options)
-        dt = 0.02 * derive(SHEET, sf.Feed(), num).dt_stable if method == "reference" else 1e-5
+        dt = 0.02 * derive(SHEET, FREE_CHAIN_FEED, num).dt_stable if method == "reference" else 1e-5
         res = sf.integrate(Chain(pos, vel, spacing=A0), SHEET, num, duration=1e-4, frames=1,
                            ground=True, gravity=False, dt=dt)
         out[method] = res.velocities[:, 1].mean()
@@ -281,7 +281,7 @@ def resting_strip(method, model="stick"):
     chain = Chain.straight(n, (n - 1) * A0)
     num = sf.Numerics(method=method, spacing=A0, friction=0.5,
                       options=sf.Options(friction_model=model))
-    d = derive(SHEET, sf.Feed(), num)
+    d = derive(SHEET, FREE_CHAIN_FEED, num)
     pos = chain.positions.copy()
     pos[:, 1] = -d.particle_mass * SHEET.gravity / d.contact_stiffness
     return Chain(pos, spacing=A0), num

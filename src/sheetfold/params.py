@@ -1,8 +1,11 @@
 """What a sheet is: physical, feeding and numerical parameters as validated, immutable objects.
 
-All values are SI. Each dataclass validates itself on construction and raises
-:class:`ParameterError` naming the key, the value and the valid range, so a bad input
-is refused before any work starts.
+The fields of Sheet, Feed, Numerics (with Options) and Run are the keys of the TOML sections
+of the same names, each declared once with :func:`sheetfold.keys.key` (default, unit,
+meaning, alternative forms).  A quantity with an SI and a nondimensional form takes either;
+:class:`Problem` resolves every section to SI (:func:`resolve`).  Each dataclass validates
+itself on construction and raises :class:`ParameterError` naming the key, the value and the
+valid range, so a bad input is refused before any work starts.
 
 Nondimensional groups of Pan, Phani & Green (2020):
 
@@ -15,9 +18,13 @@ Nondimensional groups of Pan, Phani & Green (2020):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import Any, Callable
+
+from . import keys
+from .keys import key, nested
 
 #: Largest bending angle per particle the paper allows (Appendix B: gamma_0 - gamma_i < 30 deg).
 MAX_BENDING_ANGLE = math.radians(30.0)
@@ -70,21 +77,73 @@ def _choice(key: str, value: Any, choices: tuple[str, ...]) -> str:
     return value
 
 
-@dataclass(frozen=True)
+def _integer(key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ParameterError(key, value, f"an integer >= {minimum}")
+    return value
+
+
+def _settle_forms(section: Any, name: str) -> None:
+    """Keep the one member of each group of alternative keys that was given, setting the
+    others absent; with none given the defaults stand.  Called by each section on
+    construction, so Python and TOML input obey the same rule."""
+    declared = keys.section_keys(type(section))
+    for group in keys.groups(type(section)):
+        given = [k for k in group if keys.is_given(declared[k], getattr(section, k))]
+        if len(given) > 1:
+            raise ParameterError(f"{name}.{given[1]}", getattr(section, given[1]),
+                                 f"absent when {name}.{given[0]} is given",
+                                 "give one form of each quantity")
+        if given:
+            for k in group:
+                if k != given[0]:
+                    object.__setattr__(section, k, keys.absent(declared[k]))
+        elif all(keys.is_absent(declared[k], getattr(section, k)) for k in group) and any(
+                keys.has_default_form(declared[k]) for k in group):
+            raise ParameterError(f"{name}.{group[0]}", getattr(section, group[0]),
+                                 "given, or one of " + ", ".join(f"{name}.{k}" for k in group[1:]))
+
+
+def _set(section: Any, name: str, check: Callable[[str, Any], Any], *attrs: str) -> None:
+    """Validate (and normalise) the given attributes; None means absent (not given)."""
+    for attr in attrs:
+        value = getattr(section, attr)
+        if value is not None:
+            object.__setattr__(section, attr, check(f"{name}.{attr}", value))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Sheet:
     """Material and geometry of the sheet (Kelvin-Voigt solid)."""
 
-    youngs_modulus: float = 300e6  #: E [Pa]
-    thickness: float = 100e-6  #: h [m]
-    density: float = 400.0  #: rho [kg/m^3]
-    viscosity: float = 0.0  #: mu [Pa s], Kelvin-Voigt dynamic viscosity
-    width: float = 1.0  #: w [m]; cancels from every result, kept for forces in newtons
-    gravity: float = 9.81  #: g [m/s^2]
+    youngs_modulus: float = key(300e6, "Pa", "Young's modulus E")
+    thickness: float = key(100e-6, "m", "thickness h")
+    density: float = key(400.0, "kg/m^3", "density rho")
+    #: None while given as viscosity_ratio (resolved against the feed height by Problem)
+    viscosity: float | None = key(0.0, "Pa s", "Kelvin-Voigt viscosity mu")
+    viscosity_ratio: float | None = key(None, "-", "mu / mu_*, mu_* = rho sqrt(g H^3)",
+                                        form_of="viscosity")
+    #: cancels from every result, kept for forces in newtons
+    width: float = key(1.0, "m", "width w (cancels from all results)")
+    gravity: float = key(9.81, "m/s^2", "gravitational acceleration g")
 
     def __post_init__(self) -> None:
-        for key in ("youngs_modulus", "thickness", "density", "width", "gravity"):
-            object.__setattr__(self, key, _positive(f"sheet.{key}", getattr(self, key)))
-        object.__setattr__(self, "viscosity", _non_negative("sheet.viscosity", self.viscosity))
+        _settle_forms(self, "sheet")
+        _set(self, "sheet", _positive, "youngs_modulus", "thickness", "density", "width",
+             "gravity")
+        _set(self, "sheet", _non_negative, "viscosity", "viscosity_ratio")
+
+    def resolved(self, feed: "Feed") -> "Sheet":
+        """mu from mu / mu_*, which needs the (resolved) feed height."""
+        if self.viscosity_ratio is None:
+            return self
+        return dataclasses.replace(
+            self, viscosity=self.viscosity_ratio * self.viscosity_scale(feed.height),
+            viscosity_ratio=None)
+
+    def viscosity_scale(self, height: float) -> float:
+        """mu_* = rho sqrt(g H^3) [Pa s], the paper's viscosity scale for feed height H."""
+        return self.density * math.sqrt(self.gravity * height**3)
 
     @property
     def area(self) -> float:
@@ -109,16 +168,41 @@ class Sheet:
         return math.sqrt(self.youngs_modulus / self.density)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Feed:
-    """Where the sheet comes from: feed point at (0, height), moving down at speed."""
+    """Where the sheet comes from: feed point at (0, height), moving down at speed.
 
-    height: float = 0.36  #: H [m], feed point above the ground
-    speed: float = 0.94  #: V0 [m/s]
+    ``Feed()`` is the paper's dynamic case in its nondimensional form (H = 9 l_c,
+    V0 = 0.5 sqrt(g H)): its SI values (None until then) follow from the sheet, in a
+    :class:`Problem` or by :meth:`resolved`.
+    """
+
+    height: float | None = key(None, "m", "feed height H")
+    height_lc: float | None = key(9.0, "-", "H / l_c", form_of="height")
+    speed: float | None = key(None, "m/s", "feed speed V0")
+    froude: float | None = key(0.5, "-", "V0 / sqrt(g H)", form_of="speed")
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "height", _positive("feed.height", self.height))
-        object.__setattr__(self, "speed", _positive("feed.speed", self.speed))
+        _settle_forms(self, "feed")
+        _set(self, "feed", _positive, "height", "height_lc", "speed", "froude")
+
+    def resolved(self, sheet: Sheet) -> "Feed":
+        """The SI feed: H from H / l_c, V0 from the Froude number, for this sheet."""
+        height = self.height
+        if self.height_lc is not None:
+            height = self.height_lc * sheet.gravitobending_length
+        speed = self.speed
+        if self.froude is not None:
+            speed = self.froude * math.sqrt(sheet.gravity * height)
+        return dataclasses.replace(self, height=height, speed=speed, height_lc=None,
+                                   froude=None)
+
+
+#: The feed handed to derive() for a chain that is not fed (``integrate``, the validations):
+#: the SI values ``Feed()`` had before its defaults became the TOML ones.  The implicit
+#: methods' dt rule reads V0 from it (a0 / (40 V0)), so it stays as it was: free-chain
+#: runs are unchanged.
+FREE_CHAIN_FEED = Feed(height=0.36, speed=0.94)
 
 
 #: Named options for every point the paper leaves open (see docs/model.md and NOTES.md).
@@ -144,20 +228,26 @@ OPTION_CHOICES: dict[str, tuple[tuple[str, ...], str, str]] = {
 }
 
 
-@dataclass(frozen=True)
+def _option(name: str) -> Any:
+    choices, paper, default = OPTION_CHOICES[name]
+    return key(default, "-", f"one of {', '.join(choices)} (paper: {paper})")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Options:
-    bending_form: str = OPTION_CHOICES["bending_form"][2]
-    friction_model: str = OPTION_CHOICES["friction_model"][2]
-    feed_boundary: str = OPTION_CHOICES["feed_boundary"][2]
-    insertion: str = OPTION_CHOICES["insertion"][2]
-    start: str = OPTION_CHOICES["start"][2]
     #: Normal contact damping ratio zeta_c, dashpot c_n = 2 zeta_c sqrt(k_c m) active while in
     #: contact (paper: 0, a pure penalty spring, which bounces).
-    contact_damping_ratio: float = 1.0
-    #: Symmetry breaking: initial tilt of the sheet [rad]; its sign picks the first fold's side.
-    perturbation: float = 1e-3
+    contact_damping_ratio: float = key(1.0, "-", "normal contact damping ratio (paper: 0)")
+    #: Symmetry breaking: initial tilt of the sheet; its sign picks the first fold's side.
+    perturbation: float = key(1e-3, "rad",
+                              "initial angle of the sheet at the ground; sign = side")
     #: With start = "ramp": fed length over which the feed speed rises to V0, in units of l_c.
-    ramp_length_lc: float = 1.0
+    ramp_length_lc: float = key(1.0, "-", "start = ramp: fed length of the speed ramp / l_c")
+    bending_form: str = _option("bending_form")
+    friction_model: str = _option("friction_model")
+    feed_boundary: str = _option("feed_boundary")
+    insertion: str = _option("insertion")
+    start: str = _option("start")
 
     def __post_init__(self) -> None:
         for name, (choices, _, _) in OPTION_CHOICES.items():
@@ -179,54 +269,88 @@ class Options:
                    contact_damping_ratio=0.0, perturbation=1e-3, ramp_length_lc=0.0)
 
 
-@dataclass(frozen=True)
-class Numerics:
-    """Discretisation and solver settings."""
+#: dt = "auto" (TOML) is None (Python)
+AUTO = "auto"
+#: fewest particles of a fed sheet (n_particles, and the floor of spacing rounding)
+MIN_PARTICLES = 5
 
-    method: str = "reference"
-    spacing: float = 0.004  #: a0 [m]
-    dt: float | None = None  #: time step [s]; None means auto (DT_SAFETY x stability limit)
-    #: lambda of Eq. 8, applied per step (paper-literal).  Exclusive with numerical_damping_rate.
-    numerical_damping: float = 0.0
-    #: numerical damping as a rate [1/s]: lambda = rate * dt, so the physics does not depend on dt.
-    numerical_damping_rate: float = 0.0
-    contact_stiffness_factor: float = 1000.0  #: k_c / k_a
-    friction: float = 1.0  #: mu_f
-    options: Options = field(default_factory=Options)
+
+@dataclass(frozen=True, kw_only=True)
+class Numerics:
+    """Discretisation and solver settings.
+
+    The spacing is given as ``spacing_lc`` (default), ``n_particles`` or ``spacing``; a
+    :class:`Problem` resolves it to ``spacing`` [m], rounded so that H / a0 is whole.
+    """
+
+    method: str = key("reference", "-",
+                      "time integrator: reference (the paper's), implicit-euler, "
+                      "implicit-verlet, implicit-midpoint (= fast) (docs/methods.md)")
+    #: The two rules are DT_SAFETY here and integrators/implicit.py `_ImplicitBase.auto_dt`
+    #: (BENDING_FRACTION, FEED_STEPS); tests/test_config.py checks this text against them.
+    dt: float | None = key(
+        None, "s", "time step, or \"auto\": 0.5 x the stability limit (reference); the "
+        "implicit methods take the smaller of 1/16 x the stability limit of their explicit "
+        "bending kicks and a0 / (40 V0)", none_means=AUTO)
+    spacing_lc: float | None = key(0.1, "-", "particle spacing a0 / l_c", form_of="spacing")
+    n_particles: int | None = key(None, "-", "initial particle count N, a0 = H / (N - 1)",
+                                  form_of="spacing")
+    spacing: float | None = key(None, "m", "particle spacing a0, rounded so H / a0 is whole")
+    #: lambda of Eq. 8, applied per step (paper-literal).
+    numerical_damping: float = key(0.0, "-", "lambda of Eq. 8, per step, as in the paper",
+                                   excludes=("numerical_damping_rate",), absent=0.0)
+    #: numerical damping as a rate: lambda = rate * dt, so the physics does not depend on dt.
+    numerical_damping_rate: float = key(0.0, "1/s",
+                                        "numerical damping as a rate: lambda = rate dt",
+                                        absent=0.0)
+    contact_stiffness_factor: float = key(1000.0, "-", "k_c / k_a")
+    friction: float = key(1.0, "-", "Coulomb friction coefficient mu_f")
+    options: Options = nested(Options)
     #: freeze sheet at rest far behind the active fold (integrators/sleeping.py)
-    sleeping: bool = False
-    sleep_speed_ratio: float = 1e-9  #: at rest (stuck): speed below this x V0
-    sleep_margin_lc: float = 1.0  #: resting sheet kept awake next to the moving part / l_c
+    sleeping: bool = key(False, "-",
+                         "freeze sheet at rest behind the active fold (docs/methods.md)")
+    sleep_speed_ratio: float = key(1e-9, "-",
+                                   "sleeping: stuck (at rest) below this speed / V0")
+    sleep_margin_lc: float = key(1.0, "-", "sleeping: resting sheet kept awake next to the "
+                                 "moving part / l_c")
 
     def __post_init__(self) -> None:
         from .integrators import METHODS  # late import: integrators import params
 
+        _settle_forms(self, "numerics")
         _choice("numerics.method", self.method, tuple(METHODS))
-        object.__setattr__(self, "spacing", _positive("numerics.spacing", self.spacing))
-        if self.dt is not None:
-            object.__setattr__(self, "dt", _positive("numerics.dt", self.dt))
+        _set(self, "numerics", _positive, "spacing", "spacing_lc")
+        if self.n_particles is not None:
+            _integer("numerics.n_particles", self.n_particles, MIN_PARTICLES)
+        if self.dt == AUTO:
+            object.__setattr__(self, "dt", None)
+        elif isinstance(self.dt, str):
+            raise ParameterError("numerics.dt", self.dt, f"a number of seconds or \"{AUTO}\"")
+        _set(self, "numerics", _positive, "dt")
         lam = _non_negative("numerics.numerical_damping", self.numerical_damping)
         if lam >= 1:
             raise ParameterError("numerics.numerical_damping", lam, "in [0, 1)")
         object.__setattr__(self, "numerical_damping", lam)
-        rate = _non_negative("numerics.numerical_damping_rate", self.numerical_damping_rate)
-        object.__setattr__(self, "numerical_damping_rate", rate)
-        if lam > 0 and rate > 0:
-            raise ParameterError("numerics.numerical_damping_rate", rate,
-                                 "0 when numerics.numerical_damping is given",
-                                 "give the damping per step or as a rate, not both")
-        object.__setattr__(self, "contact_stiffness_factor",
-                           _positive("numerics.contact_stiffness_factor",
-                                     self.contact_stiffness_factor))
-        object.__setattr__(self, "friction", _non_negative("numerics.friction", self.friction))
+        _set(self, "numerics", _non_negative, "numerical_damping_rate", "friction")
+        _set(self, "numerics", _positive, "contact_stiffness_factor", "sleep_speed_ratio",
+             "sleep_margin_lc")
         if not isinstance(self.options, Options):
             raise ParameterError("numerics.options", self.options, "an Options object")
         if not isinstance(self.sleeping, bool):
             raise ParameterError("numerics.sleeping", self.sleeping, "true or false")
-        object.__setattr__(self, "sleep_speed_ratio",
-                           _positive("numerics.sleep_speed_ratio", self.sleep_speed_ratio))
-        object.__setattr__(self, "sleep_margin_lc",
-                           _positive("numerics.sleep_margin_lc", self.sleep_margin_lc))
+
+    def resolved(self, sheet: Sheet, feed: Feed) -> "Numerics":
+        """The spacing in metres for this (resolved) feed, rounded so H / a0 is whole."""
+        height = feed.height
+        if self.n_particles is not None:
+            n = self.n_particles
+        else:
+            a0 = self.spacing
+            if self.spacing_lc is not None:
+                a0 = self.spacing_lc * sheet.gravitobending_length
+            n = max(MIN_PARTICLES, int(round(height / a0)) + 1)
+        return dataclasses.replace(self, spacing=height / (n - 1), spacing_lc=None,
+                                   n_particles=None)
 
 
 @dataclass(frozen=True)
@@ -324,47 +448,71 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True) ->
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Run:
-    """How long to run and how often to write."""
+    """How long to run and how often to write.
 
-    fed_length: float | None = None  #: stop after this sheet length is fed [m]
-    duration: float | None = None  #: or after this simulated time [s]
-    frames: int = 400  #: frames written to the trajectory over the run
-    checkpoint_seconds: float = 30.0  #: wall seconds between checkpoints
+    The stop is ``fed_length_lc`` (default), ``fed_length`` [m] or ``duration`` [s]; a
+    :class:`Problem` resolves ``fed_length_lc`` to ``fed_length``.
+    """
+
+    fed_length_lc: float | None = key(20.0, "-", "stop after this fed length / l_c",
+                                      form_of="fed_length")
+    fed_length: float | None = key(None, "m", "stop after this fed length",
+                                   excludes=("duration",))
+    duration: float | None = key(None, "s", "stop after this simulated time")
+    frames: int = key(400, "-", "frames written to the trajectory")
+    checkpoint_seconds: float = key(30.0, "s", "wall time between checkpoints")
     #: "length": run the whole fed length / duration; "steady": stop earlier, as soon as
     #: ``steady_folds`` successive folds agree (the fold analysis' criterion)
-    until: str = "length"
-    steady_folds: int = 3
+    until: str = key("length", "-", "\"length\", or \"steady\": stop once the folds are steady "
+                     "(the fed length / duration is then the cap)")
+    steady_folds: int = key(3, "-", "until = steady: successive folds that must agree (5%)")
 
     def __post_init__(self) -> None:
-        if (self.fed_length is None) == (self.duration is None):
-            raise ParameterError("run.fed_length_lc", self.fed_length,
-                                 "given, or run.duration given, but not both")
-        if self.fed_length is not None:
-            object.__setattr__(self, "fed_length", _positive("run.fed_length", self.fed_length))
-        if self.duration is not None:
-            object.__setattr__(self, "duration", _positive("run.duration", self.duration))
-        if isinstance(self.frames, bool) or not isinstance(self.frames, int) or self.frames < 1:
-            raise ParameterError("run.frames", self.frames, "an integer >= 1")
-        object.__setattr__(self, "checkpoint_seconds",
-                           _positive("run.checkpoint_seconds", self.checkpoint_seconds))
+        _settle_forms(self, "run")
+        _set(self, "run", _positive, "fed_length_lc", "fed_length", "duration",
+             "checkpoint_seconds")
+        _integer("run.frames", self.frames, 1)
         _choice("run.until", self.until, ("length", "steady"))
-        if (isinstance(self.steady_folds, bool) or not isinstance(self.steady_folds, int)
-                or self.steady_folds < 2):
-            raise ParameterError("run.steady_folds", self.steady_folds, "an integer >= 2")
+        _integer("run.steady_folds", self.steady_folds, 2)
+
+    def resolved(self, sheet: Sheet) -> "Run":
+        """The fed length in metres for this sheet."""
+        if self.fed_length_lc is None:
+            return self
+        return dataclasses.replace(
+            self, fed_length=self.fed_length_lc * sheet.gravitobending_length,
+            fed_length_lc=None)
+
+
+def resolve(sheet: Sheet, feed: Feed, numerics: Numerics,
+            run: Run) -> tuple[Sheet, Feed, Numerics, Run]:
+    """The SI values of every key given in another form: the one path from input to a
+    :class:`Problem`, taken by ``Problem(...)`` and so by ``config.load``."""
+    feed = feed.resolved(sheet)  # l_c and g do not depend on the forms resolved after it
+    sheet = sheet.resolved(feed)
+    return sheet, feed, numerics.resolved(sheet, feed), run.resolved(sheet)
 
 
 @dataclass(frozen=True)
 class Problem:
-    """A complete fed-sheet run: the sheet, the feed, the numerics and the run length."""
+    """A complete fed-sheet run: the sheet, the feed, the numerics and the run length.
+
+    Each section may be given in any of its keys' forms (``Feed(froude=1.0)``); the Problem
+    holds them resolved to SI (:func:`resolve`), so ``Problem()`` is the problem of an empty
+    TOML file and ``problem.feed.height`` is in metres.
+    """
 
     sheet: Sheet = field(default_factory=Sheet)
     feed: Feed = field(default_factory=Feed)
     numerics: Numerics = field(default_factory=Numerics)
-    run: Run = field(default_factory=lambda: Run(fed_length=1.0))
+    run: Run = field(default_factory=Run)
 
     def __post_init__(self) -> None:
+        sections = resolve(self.sheet, self.feed, self.numerics, self.run)
+        for name, section in zip(("sheet", "feed", "numerics", "run"), sections):
+            object.__setattr__(self, name, section)
         d = self.derived
         if self.numerics.spacing > d.max_spacing:
             raise ParameterError(
@@ -372,9 +520,6 @@ class Problem:
                 f"<= {d.max_spacing / d.gravitobending_length:.4g}",
                 "the 30-degree rule: the bending angle per particle must stay below 30 deg "
                 f"at curvatures up to {CURVATURE_LC:g}/l_c")
-        if self.numerics.spacing > self.feed.height / 4:
-            raise ParameterError("numerics.spacing", self.numerics.spacing,
-                                 f"<= feed.height/4 = {self.feed.height / 4:.4g} m")
         from .integrators import METHODS
 
         method = METHODS[self.numerics.method]
@@ -408,7 +553,10 @@ class Problem:
         return replace(self, **sections)
 
     def as_dict(self) -> dict[str, Any]:
+        """The resolved sections, SI keys only (what config.json and the case ids hold)."""
         out = {}
         for f in fields(self):
-            out[f.name] = asdict(getattr(self, f.name))
+            section = getattr(self, f.name)
+            out[f.name] = {k: v for k, v in asdict(section).items()
+                           if k not in keys.forms(type(section))}
         return out

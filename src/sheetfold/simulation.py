@@ -23,7 +23,8 @@ from . import __version__, energy, feeding, io
 from . import state as st
 from .chain import Chain, pack_params
 from .integrators import METHODS
-from .params import MAX_BENDING_ANGLE, Feed, Numerics, ParameterError, Problem, Sheet, derive
+from .params import (FREE_CHAIN_FEED, MAX_BENDING_ANGLE, Numerics, ParameterError, Problem,
+                     Sheet, derive)
 
 #: A run stops as unstable if |strain| exceeds this anywhere (paper sheets strain < 1e-3).
 MAX_STRAIN = 0.5
@@ -176,7 +177,7 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
     velocities (a prescribed path, piecewise constant between frames).
     """
     numerics = replace(numerics or Numerics(), spacing=chain.spacing)
-    d = derive(sheet, Feed(), numerics, ground=ground)
+    d = derive(sheet, FREE_CHAIN_FEED, numerics, ground=ground)
     method = METHODS[numerics.method]
     if dt is None:
         dt = numerics.dt or method.auto_dt(d)

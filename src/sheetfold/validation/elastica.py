@@ -428,7 +428,7 @@ def simulate_branch(sheet, length: float, particles: int, end_shortening: Sequen
     (the ground contact spring, absent here, is taken out of the limit).
     """
     from ..chain import Chain
-    from ..params import Numerics, derive, Feed
+    from ..params import FREE_CHAIN_FEED, Numerics, derive
     from ..simulation import integrate
 
     loads = [float(d) for d in end_shortening]
@@ -439,7 +439,7 @@ def simulate_branch(sheet, length: float, particles: int, end_shortening: Sequen
     omega1 = CLAMPED_MODE1**2 * math.sqrt(sheet.bending_stiffness / sheet.mass_per_length) / length**2
     period = 2 * math.pi / omega1
     base = dict(spacing=a0)
-    dt = 0.5 * derive(sheet, Feed(), Numerics(**base), ground=False).dt_stable
+    dt = 0.5 * derive(sheet, FREE_CHAIN_FEED, Numerics(**base), ground=False).dt_stable
     if relaxation.critical_multiple is None:
         num = Numerics(**base, numerical_damping=relaxation.numerical_damping)
     else:
