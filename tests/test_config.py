@@ -6,9 +6,11 @@ import math
 
 import pytest
 
+import sheetfold as sf
 from sheetfold import config
 from sheetfold.cli import main
-from sheetfold.params import ParameterError
+from sheetfold.integrators import implicit
+from sheetfold.params import DT_SAFETY, ParameterError
 
 from conftest import ROOT
 
@@ -100,3 +102,135 @@ def test_unknown_section_and_bad_toml(tmp_path):
     bad.write_text("[sheet\n")
     with pytest.raises(ParameterError, match="valid TOML"):
         config.load(bad)
+
+
+# --- one path for parameters: keys declared once, Python defaults = TOML defaults ----------
+
+def test_python_defaults_are_the_toml_defaults(tmp_path):
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    assert sf.Problem() == config.load(empty) == config.load()
+    sections = {"sheet": sf.Sheet(), "feed": sf.Feed(), "numerics": sf.Numerics(),
+                "run": sf.Run()}
+    for section, keys in config.KEYS.items():
+        for name, (_, toml_default, _) in keys.items():
+            obj = sections[section]
+            if not hasattr(obj, name):  # a model option: a [numerics] key of Numerics.options
+                obj = obj.options
+            value = getattr(obj, name)
+            assert value == (None if toml_default == "auto" else toml_default), (section, name)
+    # and the nondimensional defaults are what the resolved problem has
+    p, d = sf.Problem(), sf.Problem().derived
+    assert d.height_lc == pytest.approx(9.0) and d.froude == pytest.approx(0.5)
+    assert d.spacing_lc == pytest.approx(0.1, rel=0.01)  # rounded so H / a0 is whole
+    assert p.run.fed_length == pytest.approx(20.0 * d.gravitobending_length)
+
+
+def test_readme_example_is_the_dynamic_case():
+    """The README's Python form of examples/dynamic.toml, nondimensional keys and all."""
+    p = sf.Problem(sheet=sf.Sheet(viscosity_ratio=2.0), feed=sf.Feed(height_lc=9, froude=0.5),
+                   run=sf.Run(fed_length_lc=24, frames=300))
+    assert p == config.load(DYNAMIC)
+
+
+THICK = {"thickness": 2e-4, "youngs_modulus": 1e9}
+PYTHON_AND_TOML = [  # the same problem built both ways; the defaults follow the sheet
+    (dict(sheet=sf.Sheet(**THICK)), {"sheet": THICK}),
+    (dict(feed=sf.Feed(froude=1.0)), {"feed": {"froude": 1.0}}),
+    (dict(feed=sf.Feed(height=0.5), sheet=sf.Sheet(viscosity_ratio=1.5)),
+     {"feed": {"height": 0.5}, "sheet": {"viscosity_ratio": 1.5}}),
+    (dict(feed=sf.Feed(speed=0.7)), {"feed": {"speed": 0.7}}),
+    (dict(numerics=sf.Numerics(n_particles=100)), {"numerics": {"n_particles": 100}}),
+    (dict(numerics=sf.Numerics(spacing=0.0031, method="fast")),
+     {"numerics": {"spacing": 0.0031, "method": "fast"}}),
+    (dict(numerics=sf.Numerics(numerical_damping_rate=5.0, dt="auto")),
+     {"numerics": {"numerical_damping_rate": 5.0, "dt": "auto"}}),
+    (dict(run=sf.Run(duration=0.3)), {"run": {"duration": 0.3}}),
+    (dict(run=sf.Run(fed_length=0.5, until="steady")),
+     {"run": {"fed_length": 0.5, "until": "steady"}}),
+]
+
+
+@pytest.mark.parametrize("python,toml", PYTHON_AND_TOML)
+def test_python_constructors_and_toml_resolve_alike(python, toml):
+    assert sf.Problem(**python) == config.from_dict(toml)
+
+
+def test_si_python_call_sites_keep_their_values():
+    feed = sf.Feed(height=0.36, speed=0.94)
+    assert (feed.height, feed.speed, feed.height_lc, feed.froude) == (0.36, 0.94, None, None)
+    p = sf.Problem(feed=feed, numerics=sf.Numerics(spacing=0.004), run=sf.Run(fed_length=1.0))
+    assert (p.feed, p.run.fed_length) == (feed, 1.0)
+    assert p.numerics.spacing == pytest.approx(0.004, rel=1e-12)  # 0.36 / 0.004 is whole
+    rounded = sf.Problem(feed=feed, numerics=sf.Numerics(spacing=0.0041)).numerics.spacing
+    assert rounded == 0.36 / round(0.36 / 0.0041)
+    # a free chain's derive() keeps the feed the default Feed() was before (results unchanged)
+    assert sf.params.FREE_CHAIN_FEED == feed
+
+
+def test_saved_problems_keep_their_keys_and_rebuild_exactly():
+    """config.json and the sweep case ids hold the SI keys only, as before the forms
+    became fields (so finished cases keep their ids)."""
+    p = config.from_dict({"sheet": {"viscosity_ratio": 2.0}, "run": {"duration": 2.0},
+                          "numerics": {"numerical_damping_rate": 3.0, "n_particles": 80}})
+    d = p.as_dict()
+    assert set(d["sheet"]) == {"youngs_modulus", "thickness", "density", "viscosity", "width",
+                               "gravity"}
+    assert set(d["feed"]) == {"height", "speed"}
+    assert {"spacing_lc", "n_particles"}.isdisjoint(d["numerics"]) and "spacing" in d["numerics"]
+    assert set(d["run"]) == {"fed_length", "duration", "frames", "checkpoint_seconds", "until",
+                             "steady_folds"}
+    assert config.from_saved(d) == p
+
+
+PYTHON_BAD = [
+    (lambda: sf.Feed(height=0.4, height_lc=10.0), "feed.height_lc", "absent when feed.height"),
+    (lambda: sf.Feed(speed=1.0, froude=1.0), "feed.froude", "absent when feed.speed"),
+    (lambda: sf.Run(fed_length=1.0, duration=2.0), "run.duration", "absent when run.fed_length"),
+    (lambda: sf.Numerics(numerical_damping=0.1, numerical_damping_rate=5.0),
+     "numerics.numerical_damping_rate", "absent when numerics.numerical_damping"),
+    (lambda: sf.Feed(height_lc=None), "feed.height", "given, or one of feed.height_lc"),
+    (lambda: sf.Run(fed_length_lc=None), "run.fed_length_lc", "run.fed_length, run.duration"),
+    (lambda: sf.Feed(froude=-1.0), "feed.froude", "> 0"),
+    (lambda: sf.Sheet(viscosity_ratio=-1.0), "sheet.viscosity_ratio", ">= 0"),
+    (lambda: sf.Numerics(n_particles=3), "numerics.n_particles", "an integer >= 5"),
+    (lambda: sf.Numerics(n_particles=40.0), "numerics.n_particles", "an integer"),
+    (lambda: sf.Numerics(dt="soon"), "numerics.dt", "a number of seconds or \"auto\""),
+    (lambda: sf.Problem(numerics=sf.Numerics(spacing_lc=0.5)), "numerics.spacing_lc",
+     "30-degree"),
+]
+
+
+@pytest.mark.parametrize("make,key,valid", PYTHON_BAD)
+def test_python_input_is_refused_by_the_same_rules(make, key, valid):
+    with pytest.raises(ParameterError) as err:
+        make()
+    assert err.value.key == key and valid in str(err.value)
+
+
+def test_toml_refuses_an_explicit_default_form_with_another():
+    """Python cannot tell Feed(height=0.4, height_lc=9.0) from Feed(height=0.4); a file can."""
+    with pytest.raises(ParameterError, match="absent when feed.height is given"):
+        config.from_dict({"feed": {"height": 0.4, "height_lc": 9.0}})
+
+
+@pytest.mark.parametrize("method", ["reference", "implicit-euler", "implicit-midpoint"])
+def test_dt_key_text_states_each_methods_auto_rule(method):
+    text = config.KEYS["numerics"]["dt"][2]
+    base = implicit._ImplicitBase
+    assert f"{DT_SAFETY:g} x the stability limit (reference)" in text
+    assert base.BENDING_FRACTION == 1 / 16 and "1/16 x the stability limit" in text
+    assert f"a0 / ({base.FEED_STEPS} V0)" in text
+    # and the rule is what auto_dt does
+    p = config.load(DYNAMIC, [f'numerics.method="{method}"'])
+    d = p.derived
+    if method == "reference":
+        assert p.dt == DT_SAFETY * d.dt_stable
+    else:
+        a0, v0 = p.numerics.spacing, p.feed.speed
+        assert p.dt == pytest.approx(min(base.bending_limit(d) / 16, a0 / (40 * v0)), rel=1e-12)
+
+
+def test_readme_table_is_made_by_sheetfold_keys(capsys):
+    assert main(["keys"]) == 0
+    assert capsys.readouterr().out in (ROOT / "README.md").read_text()
