@@ -192,6 +192,7 @@ PYTHON_BAD = [
     (lambda: sf.Feed(height_lc=None), "feed.height", "given, or one of feed.height_lc"),
     (lambda: sf.Run(fed_length_lc=None), "run.fed_length_lc", "run.fed_length, run.duration"),
     (lambda: sf.Feed(froude=-1.0), "feed.froude", "> 0"),
+    (lambda: sf.Sheet(youngs_modulus=None), "sheet.youngs_modulus", "a number"),
     (lambda: sf.Sheet(viscosity_ratio=-1.0), "sheet.viscosity_ratio", ">= 0"),
     (lambda: sf.Numerics(n_particles=3), "numerics.n_particles", "an integer >= 5"),
     (lambda: sf.Numerics(n_particles=40.0), "numerics.n_particles", "an integer"),

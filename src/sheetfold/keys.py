@@ -74,6 +74,14 @@ def groups(cls: type) -> list[tuple[str, ...]]:
     return out
 
 
+def optional(cls: type) -> set[str]:
+    """Keys that may be None: members of a group (absent) and keys whose None has a TOML
+    spelling (``dt = "auto"``)."""
+    declared = section_keys(cls)
+    return ({k for group in groups(cls) for k in group}
+            | {k for k, f in declared.items() if f.metadata[NONE_MEANS] is not None})
+
+
 def forms(cls: type) -> tuple[str, ...]:
     """The keys converted into another field on resolution (absent from a resolved section)."""
     return tuple(n for n, f in section_keys(cls).items() if f.metadata[FORM_OF] is not None)

@@ -105,10 +105,11 @@ def _settle_forms(section: Any, name: str) -> None:
 
 
 def _set(section: Any, name: str, check: Callable[[str, Any], Any], *attrs: str) -> None:
-    """Validate (and normalise) the given attributes; None means absent (not given)."""
+    """Validate (and normalise) attributes; None passes where a key may be absent."""
+    optional = keys.optional(type(section))
     for attr in attrs:
         value = getattr(section, attr)
-        if value is not None:
+        if value is not None or attr not in optional:
             object.__setattr__(section, attr, check(f"{name}.{attr}", value))
 
 
@@ -286,12 +287,13 @@ class Numerics:
     method: str = key("reference", "-",
                       "time integrator: reference (the paper's), implicit-euler, "
                       "implicit-verlet, implicit-midpoint (= fast) (docs/methods.md)")
-    #: The two rules are DT_SAFETY here and integrators/implicit.py `_ImplicitBase.auto_dt`
-    #: (BENDING_FRACTION, FEED_STEPS); tests/test_config.py checks this text against them.
+    #: The rules of SemiImplicitEuler.auto_dt (DT_SAFETY) and integrators/implicit.py
+    #: `_ImplicitBase.auto_dt` (BENDING_FRACTION, FEED_STEPS), which params cannot import;
+    #: tests/test_config.py checks this text against them.
     dt: float | None = key(
-        None, "s", "time step, or \"auto\": 0.5 x the stability limit (reference); the "
-        "implicit methods take the smaller of 1/16 x the stability limit of their explicit "
-        "bending kicks and a0 / (40 V0)", none_means=AUTO)
+        None, "s", f"time step, or \"{AUTO}\": {DT_SAFETY:g} x the stability limit "
+        "(reference); the implicit methods take the smaller of 1/16 x the stability limit of "
+        "their explicit bending kicks and a0 / (40 V0)", none_means=AUTO)
     spacing_lc: float | None = key(0.1, "-", "particle spacing a0 / l_c", form_of="spacing")
     n_particles: int | None = key(None, "-", "initial particle count N, a0 = H / (N - 1)",
                                   form_of="spacing")
@@ -511,8 +513,8 @@ class Problem:
 
     def __post_init__(self) -> None:
         sections = resolve(self.sheet, self.feed, self.numerics, self.run)
-        for name, section in zip(("sheet", "feed", "numerics", "run"), sections):
-            object.__setattr__(self, name, section)
+        for f, section in zip(fields(self), sections):
+            object.__setattr__(self, f.name, section)
         d = self.derived
         if self.numerics.spacing > d.max_spacing:
             raise ParameterError(
@@ -548,6 +550,8 @@ class Problem:
         return self.numerics.numerical_damping
 
     def replace(self, **sections: Any) -> "Problem":
+        """The problem with these sections replaced; the others keep their SI values (a new
+        sheet does not move a feed given as height_lc: pass ``feed=Feed(height_lc=...)``)."""
         from dataclasses import replace
 
         return replace(self, **sections)
