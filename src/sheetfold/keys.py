@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import MISSING, Field, field, fields
 from typing import Any
 
-#: metadata names (one spelling, read here only)
+#: the names of the metadata entries a key carries
 UNIT, DOC, FORM_OF, EXCLUDES, ABSENT, NONE_MEANS, NESTED = (
     "unit", "doc", "form_of", "excludes", "absent", "none_means", "nested")
 
