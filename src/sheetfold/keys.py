@@ -20,7 +20,7 @@ none is, the members' defaults stand (the group's default form).
 
 from __future__ import annotations
 
-from dataclasses import MISSING, Field, field, fields
+from dataclasses import Field, field, fields
 from typing import Any
 
 #: the names of the metadata entries a key carries
@@ -61,14 +61,14 @@ def section_keys(cls: type) -> dict[str, Field]:
 
 def groups(cls: type) -> list[tuple[str, ...]]:
     """Groups of keys of which at most one may be given, each in declaration order."""
-    keys = section_keys(cls)
-    order = list(keys)
+    declared = section_keys(cls)
+    order = list(declared)
     out = []
-    for name, f in keys.items():
+    for name, f in declared.items():
         if f.metadata[FORM_OF] is not None:
             continue
         members = {name, *f.metadata[EXCLUDES]}
-        members |= {n for n, g in keys.items() if g.metadata[FORM_OF] in members}
+        members |= {n for n, g in declared.items() if g.metadata[FORM_OF] in members}
         if len(members) > 1:
             out.append(tuple(sorted(members, key=order.index)))
     return out
@@ -109,8 +109,6 @@ def is_given(f: Field, value: Any) -> bool:
 
 def toml_default(f: Field) -> Any:
     """The default as a TOML file spells it (None: the key has no default of its own)."""
-    if f.default is MISSING:
-        return None
     if f.default is None and f.metadata[NONE_MEANS] is not None:
         return f.metadata[NONE_MEANS]
     return f.default
