@@ -20,6 +20,7 @@ skipped with a message (exit status 0).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -44,6 +45,7 @@ def sheetfold_run(duration: float, method: str = "fast", dt: float | None = None
     """``unchecked``: bypass the method's stated dt limit (to find where it really fails)."""
     import sheetfold as sf
     from sheetfold.chain import Chain
+    from sheetfold import timestep
     from sheetfold.integrators import METHODS
 
     sheet = sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G)
@@ -54,24 +56,24 @@ def sheetfold_run(duration: float, method: str = "fast", dt: float | None = None
     num = sf.Numerics(method=method, spacing=A0, friction=MU,
                       contact_stiffness_factor=K_FACTOR,
                       options=sf.Options(contact_damping_ratio=ZETA, feed_boundary="pinned"))
-    cls = METHODS[method]
-    saved = getattr(cls, "MAX_FRACTION", None)
-    if unchecked and saved is not None:
-        cls.MAX_FRACTION = 1.0
+    name = METHODS[method].name
+    saved = timestep.RULES[name]
+    if unchecked and hasattr(saved, "max_fraction"):
+        timestep.RULES[name] = dataclasses.replace(saved, max_fraction=1.0)
     try:
         t0 = time.perf_counter()
         res = sf.integrate(chain, sheet, num, duration=duration, frames=frames, ground=True,
                            gravity=True, dt=dt)
         wall = time.perf_counter() - t0
     finally:
-        if saved is not None:
-            cls.MAX_FRACTION = saved
+        timestep.RULES[name] = saved
     return res, wall
 
 
 def sheetfold_limits():
     import sheetfold as sf
     from sheetfold.integrators import METHODS
+    from sheetfold import timestep
     from sheetfold.params import derive
 
     sheet = sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G)
@@ -79,7 +81,7 @@ def sheetfold_limits():
     for method in ("reference", "fast"):
         num = sf.Numerics(method=method, spacing=A0, contact_stiffness_factor=K_FACTOR,
                           options=sf.Options(contact_damping_ratio=ZETA))
-        d = derive(sheet, sf.Feed(speed=V0), num)
+        d = derive(sheet, sf.Feed(height=sf.params.FREE_CHAIN_FEED.height, speed=V0), num)
         limit, why = METHODS[method].max_dt(d)
         out[method] = {"max_dt": limit, "why": why, "auto_dt": METHODS[method].auto_dt(d)}
     return out
@@ -199,12 +201,14 @@ def main(argv: list[str] | None = None) -> int:
     # the stated limit is the bending kicks'; the impulsive start here (the top set moving at
     # V0, an axial shock reflected at the ground) may need less: bisect both codes alike
     from sheetfold.integrators import METHODS
+    from sheetfold import timestep
     from sheetfold.params import derive
     import sheetfold as sf
 
     d = derive(sf.Sheet(youngs_modulus=E, thickness=H, density=RHO, width=W, gravity=G),
-               sf.Feed(speed=V0), sf.Numerics(method="fast", spacing=A0))
-    bend = METHODS["fast"].bending_limit(d)
+               sf.Feed(height=sf.params.FREE_CHAIN_FEED.height, speed=V0),
+               sf.Numerics(method="fast", spacing=A0))
+    bend = timestep.BendingBound.bending_limit(d)
     out["sheetfold_fast_bending_limit"] = bend
     sf_max = largest_stable_dt(lambda T, dt: sf_probe(T, dt, True), 1e-6, bend, probe)
     pe_max = largest_stable_dt(pe_probe, 1e-8, 1e-5, probe)
@@ -218,9 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     pe_dt = 0.5 * pe_max
     pos_p, wall_p, steps_p = pyelastica_run(args.duration, pe_dt)
     out["runs"] = {
-        "sheetfold_fast": {"dt": float(res_f.p[10]), "wall_seconds": wall_f,
+        "sheetfold_fast": {"dt": float(res_f.constants.dt), "wall_seconds": wall_f,
                            "wall_seconds_per_simulated_second": wall_f / args.duration},
-        "sheetfold_reference": {"dt": float(res_r.p[10]), "wall_seconds": wall_r,
+        "sheetfold_reference": {"dt": float(res_r.constants.dt), "wall_seconds": wall_r,
                                 "wall_seconds_per_simulated_second": wall_r / args.duration},
         "pyelastica": {"dt": pe_dt, "steps": steps_p, "wall_seconds": wall_p,
                        "wall_seconds_per_simulated_second": wall_p / args.duration},

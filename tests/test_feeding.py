@@ -10,6 +10,7 @@ import pytest
 import sheetfold as sf
 from sheetfold import feeding
 from sheetfold import state as st
+from sheetfold.forces import gravity
 
 from conftest import fast_problem
 
@@ -41,14 +42,14 @@ def test_ramp_start_is_the_hanging_equilibrium():
     # At rest, hanging from the feed and touching the ground: the net force on every free
     # particle is zero (weight carried by the tension), so nothing moves at first.
     problem = fast_problem()
-    s, p = feeding.initial_state(problem)
+    s, c, model = feeding.initial_state(problem)
     from sheetfold.integrators.semi_implicit import internal_forces
 
     n = s.n
-    f, _, _ = internal_forces(s.pos[:n].copy(), s.vel[:n].copy(), p)
-    f[:, 1] -= p[st.P_MASS] * p[st.P_G]
+    f, _, _ = internal_forces(s.pos[:n].copy(), s.vel[:n].copy(), model.forces)
+    weight = model.constants(gravity).weight
+    f[:, 1] -= weight
     free = slice(0, n - feeding.held_count(problem))
-    weight = p[st.P_MASS] * p[st.P_G]
     # What is left is the symmetry-breaking bend's own moment, EI kappa ~ EI theta_p pi/(2H),
     # which a pinned end cannot carry: a force ~ that moment / a0 on the top free particle.
     bend = (problem.sheet.bending_stiffness * abs(problem.numerics.options.perturbation)
@@ -68,14 +69,14 @@ def test_matched_insertion_gives_no_jump_in_strain_at_the_feed():
     for mode in ("paper", "matched"):
         problem = fast_problem("numerics.start=\"paper\"", f"numerics.insertion=\"{mode}\"",
                                "numerics.perturbation=0.0")
-        s, p = feeding.initial_state(problem)
+        s, c, model = feeding.initial_state(problem)
         n = s.n
         s.pos[:n, 1] *= 1.0 - 1e-3
         # the top particle is due for an insertion within two steps
-        p[st.P_FEED_Y] = s.pos[n - 1, 1] + p[st.P_A0] - 2 * problem.feed.speed * p[st.P_DT]
+        c.feed_y = s.pos[n - 1, 1] + c.a0 - 2 * problem.feed.speed * c.dt
         while s.n == n:
-            advance(s, p, 1)
-        strain = np.linalg.norm(np.diff(s.pos[: s.n], axis=0), axis=1) / p[st.P_A0] - 1.0
+            advance(s, c, model.forces, 1)
+        strain = np.linalg.norm(np.diff(s.pos[: s.n], axis=0), axis=1) / c.a0 - 1.0
         jumps[mode] = abs(strain[-1] - strain[-3])  # new segment vs the first free one
     assert jumps["paper"] == pytest.approx(1e-3, rel=0.05)
     assert jumps["matched"] < 1e-6

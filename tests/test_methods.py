@@ -13,14 +13,15 @@ import numpy as np
 import pytest
 
 import sheetfold as sf
-from sheetfold import config, feeding
+from sheetfold import config, feeding, timestep
 from sheetfold import state as st
-from sheetfold.chain import Chain, pack_params
+from sheetfold.chain import Chain
 from sheetfold.forces import contact
 from sheetfold.integrators import METHODS
 from sheetfold.integrators import implicit
-from sheetfold.integrators.implicit import ImplicitMidpoint, _contact_force, restitution
-from sheetfold.params import derive
+from sheetfold.forces.contact import restitution_of as restitution
+from sheetfold.integrators.implicit import ImplicitMidpoint
+from sheetfold.params import FREE_CHAIN_FEED, derive
 
 from conftest import ROOT, fast_problem
 
@@ -35,7 +36,7 @@ def test_fast_names_a_stiff_method():
     for name in STIFF:
         m = METHODS[name]
         assert m.name == name and m.order in (1, 2)
-        d = derive(SHEET, sf.Feed(), sf.Numerics(method=name, spacing=A0))
+        d = derive(SHEET, FREE_CHAIN_FEED, sf.Numerics(method=name, spacing=A0))
         limit, why = m.max_dt(d)
         # dt is set by bending (or feeding), not by the stiff terms: far above the reference
         assert m.auto_dt(d) < limit and limit > 50 * d.dt_stable and "bending" in why
@@ -84,7 +85,7 @@ def test_midpoint_conserves_energy_to_second_order():
     # Undamped chain, dt 4-9 times the reference's stability limit: the energy error is
     # tiny, bounded, and falls ~4x when dt halves (second order).  (The reference's, at
     # half its limit: ~1e-3.)
-    d = derive(SHEET, sf.Feed(), sf.Numerics(spacing=A0), ground=False)
+    d = derive(SHEET, FREE_CHAIN_FEED, sf.Numerics(spacing=A0), ground=False)
     errs = []
     for dt in (4e-5, 2e-5):
         assert dt > 4 * d.dt_stable
@@ -119,17 +120,17 @@ def test_stability_is_set_by_bending_not_by_the_stiff_terms(method):
     # above it.
     chain = Chain.straight(41, 40 * A0)
     num = sf.Numerics(method=method, spacing=A0)
-    d = derive(SHEET, sf.Feed(), num, ground=False)
-    limit = METHODS[method].bending_limit(d)  # (no ground: nothing else limits)
+    d = derive(SHEET, FREE_CHAIN_FEED, num, ground=False)
+    limit = timestep.BendingBound.bending_limit(d)  # (no ground: nothing else limits)
     assert limit > 50 * d.dt_stable
     growth = {}
     for factor in (0.9, 1.3):
         dt = factor * limit
-        p = pack_params(SHEET, num, A0, dt, 0.0, ground=False, gravity=False)
         rng = np.random.default_rng(2)
         pos = chain.positions + rng.normal(scale=1e-7, size=chain.positions.shape)
-        s = st.State.allocate(pos, np.zeros_like(pos), chain.flags())
-        METHODS[method].advance(s, p, 3000)
+        s, c, model, _ = sf.simulation.prepare_chain(Chain(pos, spacing=A0), SHEET, num)
+        c.dt = dt  # beyond the dt the method accepts: the kernel runs as it is asked
+        METHODS[method].advance(s, c, model, 3000)
         growth[factor] = np.abs(s.pos[: s.n] - chain.positions).max() / 1e-7
     assert growth[0.9] < 10
     assert growth[1.3] > 1e4 or not np.isfinite(growth[1.3])
@@ -176,13 +177,13 @@ def test_energy_budget_closes_with_contact_friction_and_dampers(method):
 
 
 def test_contact_law_is_the_reference_law_below_the_ground():
-    k_c, c_n = 7.5e9, 2.2e3
+    k = contact.Constants(k_c=7.5e9, c_n=2.2e3, damping_ratio=1.0)
     for y, vy in [(-1e-9, -0.1), (-3e-10, 0.05), (-1e-12, -1e-3), (-1e-8, 0.01)]:
-        f_n, _ = contact.normal_force(y, vy, k_c, c_n)
+        f_n, _ = contact.normal_force(k, y, vy)
         if f_n > 0:
-            assert _contact_force(y, vy, k_c, c_n) == pytest.approx(f_n, rel=1e-12)
+            assert contact.stage_force(k, y, vy) == pytest.approx(f_n, rel=1e-12)
         else:  # the reference clamps; the implicit active set releases such a contact
-            assert _contact_force(y, vy, k_c, c_n) <= 0
+            assert contact.stage_force(k, y, vy) <= 0
 
 
 def _random_stage(rng, cap, lo, n):
@@ -233,14 +234,15 @@ def test_twisted_block_solve_matches_a_dense_solve(lo, n, k):
     rng = np.random.default_rng(lo * 1000 + n * 10 + k)
     cap = n + 3
     scr, vel, dt, k_c, c_n = _random_stage(rng, cap, lo, n)
-    implicit._solve(scr, lo, k, n, lo, n - 1, dt, k_c, c_n, vel)
+    ground = (contact.Constants(k_c=k_c, c_n=c_n, damping_ratio=1.0),)
+    implicit._solve(scr, lo, k, n, lo, n - 1, dt, ground, vel)
     w = scr[lo:n, [implicit._WX, implicit._WY]]
     exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
     assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
     for first, last in [(lo, lo), (n - 1, n - 1), (k, k), (lo, n - 1), ((lo + n) // 2, n - 1)]:
         for i in {first, last}:
             scr[i, implicit._CS] = 1.0 - scr[i, implicit._CS] if scr[i, implicit._CS] < 2 else 0.0
-        implicit._solve(scr, lo, k, n, min(first, k), max(last, k), dt, k_c, c_n, vel)
+        implicit._solve(scr, lo, k, n, min(first, k), max(last, k), dt, ground, vel)
         w = scr[lo:n, [implicit._WX, implicit._WY]]
         exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
         assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
@@ -266,7 +268,7 @@ def test_impact_rebounds_like_the_resolved_reference(zeta):
     out = {}
     for method in ["reference", *STIFF]:
         num = sf.Numerics(method=method, spacing=A0, options=options)
-        dt = 0.02 * derive(SHEET, sf.Feed(), num).dt_stable if method == "reference" else 1e-5
+        dt = 0.02 * derive(SHEET, FREE_CHAIN_FEED, num).dt_stable if method == "reference" else 1e-5
         res = sf.integrate(Chain(pos, vel, spacing=A0), SHEET, num, duration=1e-4, frames=1,
                            ground=True, gravity=False, dt=dt)
         out[method] = res.velocities[:, 1].mean()
@@ -281,7 +283,7 @@ def resting_strip(method, model="stick"):
     chain = Chain.straight(n, (n - 1) * A0)
     num = sf.Numerics(method=method, spacing=A0, friction=0.5,
                       options=sf.Options(friction_model=model))
-    d = derive(SHEET, sf.Feed(), num)
+    d = derive(SHEET, FREE_CHAIN_FEED, num)
     pos = chain.positions.copy()
     pos[:, 1] = -d.particle_mass * SHEET.gravity / d.contact_stiffness
     return Chain(pos, spacing=A0), num

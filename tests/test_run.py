@@ -89,8 +89,8 @@ def test_instability_stops_with_a_reason_and_keeps_the_frames(tmp_path, monkeypa
     real = METHODS["reference"].advance
     calls = {"n": 0}
 
-    def blow_up(state, p, nsteps):
-        status = real(state, p, nsteps)
+    def blow_up(state, c, model, nsteps):
+        status = real(state, c, model, nsteps)
         if nsteps > 0:
             calls["n"] += 1
             if calls["n"] == 4:
@@ -111,8 +111,8 @@ def test_instability_stops_with_a_reason_and_keeps_the_frames(tmp_path, monkeypa
 def test_cli_unstable_exit_status(tmp_path, monkeypatch, capsys):
     real = METHODS["reference"].advance
 
-    def nan_advance(state, p, nsteps):
-        status = real(state, p, nsteps)
+    def nan_advance(state, c, model, nsteps):
+        status = real(state, c, model, nsteps)
         state.pos[0, 0] = np.nan
         return status
 

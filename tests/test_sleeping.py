@@ -73,18 +73,17 @@ def test_sleeping_leaves_folds_unchanged(method, extra, rel):
     assert abs(e_on["residual"]) <= abs(e_off["residual"]) + 1e-3 * e_off["input_total"]
 
 
-def _resting_state(n: int = 60) -> tuple[st.State, np.ndarray]:
+def _resting_state(n: int = 60) -> tuple[st.State, np.record]:
     """A flat sheet lying at rest on the ground, two touchdowns logged beyond it."""
     pos = np.column_stack([np.arange(n) * 0.004, np.full(n, -1e-12)])
     s = st.State.allocate(pos, np.zeros((n, 2)), np.full(n, st.LANDED, dtype=np.uint8))
     s.counts[st.C_TOUCHDOWNS] = 2
     s.events[0] = (0.1, 40)
     s.events[1] = (0.2, 55)
-    p = np.zeros(st.P_SIZE)
-    p[st.P_MASS] = 1e-3
-    p[st.P_SLEEP_SPEED] = 1e-4
-    p[st.P_SLEEP_MARGIN] = 10
-    p[st.P_SLEEP_EVERY] = 1
+    p = st.Constants.chain(a0=0.004, mass=1e-3, dt=1e-5, lam=0.0)
+    p.sleep_speed = 1e-4
+    p.sleep_margin = 10
+    p.sleep_every = 1
     return s, p
 
 

@@ -23,9 +23,10 @@ from . import __version__, energy, feeding, io
 from . import state as st
 from .chain import Chain
 from .integrators import METHODS
-from .model import Model, Setup, build
 from .forces.air import Air
-from .params import MAX_BENDING_ANGLE, Feed, Numerics, ParameterError, Problem, Sheet, derive
+from .model import Model, Setup, build
+from .params import (FREE_CHAIN_FEED, MAX_BENDING_ANGLE, Numerics, ParameterError, Problem,
+                     Sheet, derive)
 
 #: A run stops as unstable if |strain| exceeds this anywhere (paper sheets strain < 1e-3).
 MAX_STRAIN = 0.5
@@ -171,6 +172,30 @@ def _stats(s: st.State, c: np.record, clock: _Clock) -> dict[str, Any]:
     }
 
 
+def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
+                  ground: bool = False, gravity: bool = False, gravity_angle: float = 0.0,
+                  dt: float | None = None, air: Air | None = None,
+                  ) -> tuple[st.State, np.record, Model, Numerics]:
+    """A general chain's state, the integrators' constants and the model, for ``dt`` (None:
+    the method's auto rule); the dt is checked against the method's limit."""
+    numerics = replace(numerics or Numerics(), spacing=chain.spacing, spacing_lc=None,
+                       n_particles=None)
+    d = derive(sheet, FREE_CHAIN_FEED, numerics, ground=ground)
+    method = METHODS[numerics.method]
+    if dt is None:
+        dt = numerics.dt or method.auto_dt(d)
+    limit, why = method.max_dt(d)
+    if dt > limit:
+        raise ParameterError("numerics.dt", dt, f"<= {limit:.4g} s", why)
+    lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
+    model = build(Setup(sheet, numerics, chain.spacing, ground=ground, gravity=gravity,
+                        gravity_angle=gravity_angle, air=air or Air()))
+    c = st.Constants.chain(chain.spacing, model.mass, dt, lam)
+    s = st.State.allocate(chain.positions, chain.velocities, chain.flags(),
+                          ledger_size=len(model.ledger), history_rows=model.history_rows)
+    return s, c, model, numerics
+
+
 def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
               duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
               gravity_angle: float = 0.0, dt: float | None = None, air: Air | None = None,
@@ -181,21 +206,11 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
     velocities (a prescribed path, piecewise constant between frames).  ``air``: still air
     around the chain (default: none).
     """
-    air = air or Air()
-    numerics = replace(numerics or Numerics(), spacing=chain.spacing)
-    d = derive(sheet, Feed(), numerics, ground=ground)
+    s, c, model, numerics = prepare_chain(chain, sheet, numerics, ground=ground,
+                                          gravity=gravity, gravity_angle=gravity_angle,
+                                          dt=dt, air=air)
     method = METHODS[numerics.method]
-    if dt is None:
-        dt = numerics.dt or method.auto_dt(d)
-    limit, why = method.max_dt(d)
-    if dt > limit:
-        raise ParameterError("numerics.dt", dt, f"<= {limit:.4g} s", why)
-    lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
-    model = build(Setup(sheet, numerics, chain.spacing, ground=ground, gravity=gravity,
-                        gravity_angle=gravity_angle, air=air))
-    c = st.Constants.chain(chain.spacing, model.mass, dt, lam)
-    s = st.State.allocate(chain.positions, chain.velocities, chain.flags(),
-                          ledger_size=len(model.ledger), history_rows=model.history_rows)
+    dt = c.dt
     total = max(1, int(round(duration / dt)))
     clock = _Clock(total=total, per_frame=max(1, math.ceil(total / frames)))
     sink = io.MemoryFrames()
