@@ -15,7 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from . import keys
-from .params import AUTO, Feed, Numerics, Options, ParameterError, Problem, Run, Sheet
+from .forces.air import Air
+from .params import (AUTO, OPTIONAL_SECTIONS, Feed, Numerics, Options, ParameterError, Problem,
+                     Run, Sheet)
 
 #: TOML section -> its dataclass (the Problem's fields)
 SECTIONS: dict[str, type] = {f.name: f.default_factory for f in fields(Problem)}
@@ -97,7 +99,8 @@ def from_dict(data: dict[str, Any]) -> Problem:
     option_names = {f.name for f in fields(Options)}
     options = Options(**{k: numerics.pop(k) for k in list(numerics) if k in option_names})
     return Problem(sheet=Sheet(**data.get("sheet", {})), feed=Feed(**data.get("feed", {})),
-                   numerics=Numerics(options=options, **numerics), run=Run(**data.get("run", {})))
+                   numerics=Numerics(options=options, **numerics), run=Run(**data.get("run", {})),
+                   air=Air(**data.get("air", {})))
 
 
 def to_dict(problem: Problem) -> dict[str, Any]:
@@ -111,7 +114,8 @@ def to_dict(problem: Problem) -> dict[str, Any]:
     num.pop("numerical_damping_rate" if num["numerical_damping_rate"] == 0 else "numerical_damping")
     num.update(opts)
     run = {k: v for k, v in d["run"].items() if v is not None}
-    return {"sheet": d["sheet"], "feed": d["feed"], "numerics": num, "run": run}
+    optional = {name: d[name] for name in OPTIONAL_SECTIONS if name in d}
+    return {"sheet": d["sheet"], "feed": d["feed"], "numerics": num, "run": run, **optional}
 
 
 def from_saved(d: dict[str, Any]) -> Problem:
@@ -119,4 +123,4 @@ def from_saved(d: dict[str, Any]) -> Problem:
     num = dict(d["numerics"])
     num["options"] = Options(**num["options"])
     return Problem(sheet=Sheet(**d["sheet"]), feed=Feed(**d["feed"]),
-                   numerics=Numerics(**num), run=Run(**d["run"]))
+                   numerics=Numerics(**num), run=Run(**d["run"]), air=Air(**d.get("air", {})))

@@ -479,6 +479,11 @@ def resolve(sheet: Sheet, feed: Feed, numerics: Numerics,
     return sheet, feed, numerics.resolved(sheet, feed), run.resolved(sheet)
 
 
+#: Sections added after the paper's four: written to config.json and the case ids only when
+#: they differ from their defaults (which are the paper's model), so earlier ids still hold.
+OPTIONAL_SECTIONS = ("air",)
+
+
 @dataclass(frozen=True)
 class Problem:
     """A complete fed-sheet run: the sheet, the feed, the numerics and the run length.
@@ -539,6 +544,8 @@ class Problem:
         out = {}
         for f in fields(self):
             section = getattr(self, f.name)
+            if f.name in OPTIONAL_SECTIONS and section == f.default_factory():
+                continue  # left out at its default: the ids of earlier runs stay valid
             out[f.name] = {k: v for k, v in asdict(section).items()
                            if k not in keys.forms(type(section))}
         return out

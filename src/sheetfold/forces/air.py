@@ -31,6 +31,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from ..keys import key
+
 ACTS_ON = "particle"
 STORED = None
 LEDGER = ("dissipated_air_drag",)
@@ -41,9 +43,11 @@ DISSIPATIVE = True
 class Air:
     """The ``[air]`` section: still air around the sheet."""
 
-    density: float = 0.0  #: rho_air [kg/m^3]; 0: no air (the paper); 1.2 at sea level
-    drag_coefficient: float = 1.2  #: C_D of the normal pressure drag
-    skin_friction: float = 0.005  #: C_f of one face (tangential)
+    density: float = key(0.0, "kg/m^3", "air density rho_air; 0: no air (the paper), 1.2 at "
+                         "sea level (docs/architecture.md)")
+    drag_coefficient: float = key(1.2, "-", "pressure drag coefficient C_D, normal to the sheet")
+    skin_friction: float = key(0.005, "-", "skin friction coefficient C_f of one face, along "
+                               "the sheet")
 
     def __post_init__(self) -> None:
         from ..params import _non_negative

@@ -58,9 +58,8 @@ def stiffness(k, inv_length):
     """(K along e, K across e, C along e) of the segment: the implicit stage's 2x2 block
     ``K_across I + (K_along - K_across) e e^T`` and ``C e e^T``."""
     across = k.k_a * (1.0 - k.a0 * inv_length)
-    if across < 0.0:
-        across = 0.0  # compressed: drop the negative geometric stiffness (quasi-Newton)
-    return k.k_a, across, k.c_a
+    # compressed: drop the negative geometric stiffness (quasi-Newton)
+    return k.k_a, (0.0 if across < 0.0 else across), k.c_a
 
 
 @njit(cache=True, error_model="numpy", inline="always")
