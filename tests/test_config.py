@@ -10,6 +10,7 @@ import sheetfold as sf
 from sheetfold import config
 from sheetfold.cli import main
 from sheetfold import timestep
+from sheetfold.forces.air import Air
 from sheetfold.params import DT_SAFETY, ParameterError
 
 from conftest import ROOT
@@ -111,7 +112,7 @@ def test_python_defaults_are_the_toml_defaults(tmp_path):
     empty.write_text("")
     assert sf.Problem() == config.load(empty) == config.load()
     sections = {"sheet": sf.Sheet(), "feed": sf.Feed(), "numerics": sf.Numerics(),
-                "run": sf.Run()}
+                "run": sf.Run(), "air": Air()}
     for section, keys in config.KEYS.items():
         for name, (_, toml_default, _) in keys.items():
             obj = sections[section]

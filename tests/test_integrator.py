@@ -74,7 +74,8 @@ def test_stability_limit_is_where_the_scheme_blows_up():
         rng = np.random.default_rng(2)
         pos = chain.positions + rng.normal(scale=1e-7, size=chain.positions.shape)
         kicked = Chain(pos, spacing=chain.spacing)
-        s, c, model, _ = sf.simulation.prepare_chain(kicked, sheet, num, dt=dt)
+        s, c, model, _ = sf.simulation.prepare_chain(kicked, sheet, num)
+        c.dt = dt  # past the limit dt = "auto" is refused at: the kernel runs as it is asked
         advance(s, c, model.forces, 3000)
         growth[factor] = np.abs(s.pos[: s.n] - chain.positions).max() / 1e-7
     assert growth[0.98] < 10

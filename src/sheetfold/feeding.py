@@ -146,7 +146,7 @@ def move_feed(s, c, t, dt):
     return v_feed
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")  # not cached: see step.kernel_for
 def insert_if_due(s, c, forces):
     """Feeding (Sec. II C): add a particle at the feed point once the top one is far enough.
 

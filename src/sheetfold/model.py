@@ -68,12 +68,18 @@ class Model:
         return out
 
     @property
+    def cacheable(self) -> bool:
+        """Whether every module is part of the package (see ``integrators.step.kernel_for``)."""
+        return all(m.__name__.startswith("sheetfold.") for m in self.modules)
+
+    @property
     def ledger_names(self) -> tuple[str, ...]:
         return tuple(self.ledger)
 
     @property
     def history_rows(self) -> int:
-        """Internal variables per particle kept by the modules (rheologies)."""
+        """Internal variables per segment kept by the modules (rheologies): their
+        ``HISTORY_ROWS``, rows of ``state.history`` in model order."""
         return sum(getattr(m, "HISTORY_ROWS", 0) for m in self.modules)
 
     def constants(self, module: ModuleType):
@@ -100,9 +106,11 @@ class Model:
         return out
 
 
-def build(setup: Setup) -> Model:
+def build(setup: Setup, extra: tuple[ModuleType, ...] = ()) -> Model:
+    """The model of these parameters: the :data:`MODULES` that take part, then ``extra``
+    modules (a force defined outside the package, e.g. in a test or a study)."""
     modules, forces = [], []
-    for module in MODULES:
+    for module in (*MODULES, *extra):
         k = module.constants(setup)
         if k is not None:
             modules.append(module)

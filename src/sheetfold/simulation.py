@@ -175,9 +175,11 @@ def _stats(s: st.State, c: np.record, clock: _Clock) -> dict[str, Any]:
 def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
                   ground: bool = False, gravity: bool = False, gravity_angle: float = 0.0,
                   dt: float | None = None, air: Air | None = None,
+                  extra_forces: tuple = (),
                   ) -> tuple[st.State, np.record, Model, Numerics]:
     """A general chain's state, the integrators' constants and the model, for ``dt`` (None:
-    the method's auto rule); the dt is checked against the method's limit."""
+    the method's auto rule); the dt is checked against the method's limit.
+    ``extra_forces``: force modules defined outside the package (:func:`model.build`)."""
     numerics = replace(numerics or Numerics(), spacing=chain.spacing, spacing_lc=None,
                        n_particles=None)
     d = derive(sheet, FREE_CHAIN_FEED, numerics, ground=ground)
@@ -189,7 +191,7 @@ def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, 
         raise ParameterError("numerics.dt", dt, f"<= {limit:.4g} s", why)
     lam = numerics.numerical_damping or min(numerics.numerical_damping_rate * dt, 0.5)
     model = build(Setup(sheet, numerics, chain.spacing, ground=ground, gravity=gravity,
-                        gravity_angle=gravity_angle, air=air or Air()))
+                        gravity_angle=gravity_angle, air=air or Air()), extra_forces)
     c = st.Constants.chain(chain.spacing, model.mass, dt, lam)
     s = st.State.allocate(chain.positions, chain.velocities, chain.flags(),
                           ledger_size=len(model.ledger), history_rows=model.history_rows)
@@ -199,16 +201,18 @@ def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, 
 def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
               duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
               gravity_angle: float = 0.0, dt: float | None = None, air: Air | None = None,
+              extra_forces: tuple = (),
               on_frame: Callable[[st.State], None] | None = None) -> Result:
     """Integrate a general chain for ``duration`` seconds, keeping ``frames`` frames in memory.
 
     ``on_frame(state)`` is called after each frame and may change held particles'
     velocities (a prescribed path, piecewise constant between frames).  ``air``: still air
-    around the chain (default: none).
+    around the chain (default: none); ``extra_forces``: force modules defined outside the
+    package (docs/architecture.md).
     """
     s, c, model, numerics = prepare_chain(chain, sheet, numerics, ground=ground,
                                           gravity=gravity, gravity_angle=gravity_angle,
-                                          dt=dt, air=air)
+                                          dt=dt, air=air, extra_forces=extra_forces)
     method = METHODS[numerics.method]
     dt = c.dt
     total = max(1, int(round(duration / dt)))

@@ -42,8 +42,9 @@ def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tension(k, length, rate):
-    """Tension of a segment of this length stretching at this rate; the dashpot's power."""
+def tension(k, length, rate, history, row, j):
+    """Tension of a segment of this length stretching at this rate; the dashpot's power.
+    (A Kelvin-Voigt element keeps no history: ``history``, ``row``, ``j`` are unused.)"""
     return k.k_a * (length - k.a0) + k.c_a * rate, k.c_a * rate * rate
 
 

@@ -10,10 +10,12 @@ made of importable classes), and a module that is left out costs nothing.
 
 The hooks, by where a force acts (``ACTS_ON``):
 
-* segment:  :func:`segment_tension`, :func:`spring_tension`, :func:`segment_stiffness`,
+* segment:  :func:`segment_tension`, :func:`advance_history`, :func:`spring_tension`, :func:`segment_stiffness`,
   :func:`segment_energy_change`
 * hinge:    :func:`hinge_shears`
 * particle: :func:`particle_force`, :func:`particle_impulse`, :func:`particle_work_error`
+* pair:     :func:`has_pairs`, :func:`pair_forces` (terms between any two particles,
+  found by the module's own search: self-contact)
 * ground:   :func:`has_ground`, :func:`ground_force`, :func:`ground_stage_force`,
   :func:`ground_stage_stiffness`, :func:`ground_spring_energy`
 * friction: :func:`friction_force`
@@ -93,7 +95,8 @@ def _hook(kind: str, args: str, body: Callable[[list[tuple[int, ModuleType]]], l
     return decorate
 
 
-def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False) -> list[str]:
+def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False,
+         history: list[int] | None = None) -> list[str]:
     """Lines that add the ``n`` results of ``call`` (formatted with the module index) over
     the modules in order, the first module's as it is (bit for bit what one module gives).
 
@@ -108,7 +111,8 @@ def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False) -> li
     for k, (i, m) in enumerate(mods):
         own = [f"{v}_{i}" for v in names]
         entries = [f"l{e}_{i}" for e in range(len(m.LEDGER))] if ledger else []
-        lines.append(f"{', '.join(own + entries)} = {call.format(i=i)}")
+        at = {"h": history[k]} if history is not None else {}
+        lines.append(f"{', '.join(own + entries)} = {call.format(i=i, **at)}")
         lines += [f"{v} = {v}_{i}" if k == 0 else f"{v} = {v} + {v}_{i}" for v in names]
         ledger_terms += entries
     if ledger:
@@ -118,13 +122,37 @@ def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False) -> li
 
 # -- segments -----------------------------------------------------------------------------
 
-def segment_tension(forces, length, rate):
-    """(tension, ledger) of a segment of this length stretching at this rate."""
+def segment_tension(forces, length, rate, history, j):
+    """(tension, ledger) of segment j, of this length stretching at this rate; ``history``
+    holds the internal variables of the modules that keep any (their rows: see
+    :func:`history_rows`)."""
 
 
-_hook("segment", "forces, length, rate",
-      lambda mods: _sum("m{i}.tension(forces[{i}], length, rate)", mods, "0.0, ()", 1, True)
+def _offsets(mods) -> list[int]:
+    """Each module's first row in ``state.history`` (a model's history rows are its
+    modules' ``HISTORY_ROWS``, in model order; today only segments keep history)."""
+    offsets, row = [], 0
+    for _, m in mods:
+        offsets.append(row)
+        row += getattr(m, "HISTORY_ROWS", 0)
+    return offsets
+
+
+_hook("segment", "forces, length, rate, history, j",
+      lambda mods: _sum("m{i}.tension(forces[{i}], length, rate, history, {h}, j)",
+                        mods, "0.0, ()", 1, True, _offsets(mods))
       )(segment_tension)
+
+
+def advance_history(forces, history, j, length, rate, dt):
+    """Advance the internal variables of segment j over a step (modules with history)."""
+
+
+_hook("segment", "forces, history, j, length, rate, dt",
+      lambda mods: [f"m{i}.advance_history(forces[{i}], history, {h}, j, length, rate, dt)"
+                    for (i, m), h in zip(mods, _offsets(mods))
+                    if getattr(m, "HISTORY_ROWS", 0)] + ["return None"]
+      )(advance_history)
 
 
 def spring_tension(forces, length):
@@ -286,6 +314,25 @@ _hook("particle", "forces, x, y",
       )(particle_potential)
 
 
+# -- pairs ----------------------------------------------------------------------------------
+
+def has_pairs(forces):
+    """Whether the model has pair terms (a compile-time constant)."""
+
+
+_hook("pair", "forces", lambda mods: [f"return {bool(mods)}"])(has_pairs)
+
+
+def pair_forces(forces, pos, vel, lo, n, fx, fy):
+    """Add the pair terms' forces on particles lo .. n-1 to the rows fx, fy (each module
+    finds its own pairs); returns their ledger tuple (dashpot powers)."""
+
+
+_hook("pair", "forces, pos, vel, lo, n, fx, fy",
+      lambda mods: _sum("m{i}.forces(forces[{i}], pos, vel, lo, n, fx, fy)", mods, "()", 0, True)
+      )(pair_forces)
+
+
 # -- the ground and friction ----------------------------------------------------------------
 
 def _single(mods, call: str, fallback: str) -> list[str]:
@@ -433,3 +480,4 @@ book_hinges = _booking("hinge")
 book_particles = _booking("particle", dissipative_only=True)
 book_ground = _booking("ground")
 book_friction = _booking("friction")
+book_pairs = _booking("pair")

@@ -60,7 +60,7 @@ from ..forces import contact
 from ..model import Model
 from ..state import A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
-from .step import angle, book, finish_step, hinge, log_landing, segment, sleep_arg
+from .step import angle, book, finish_step, hinge, kernel_for, log_landing, segment, sleep_arg
 
 
 EULER = 0
@@ -98,7 +98,7 @@ _B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA = range(6)
 N_BENDING_ROWS = 6
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _bending(pos, vel, n, forces, bw, awake, known):
     """Bending elements from the current state (`axial.segment` geometry, `bending.element`);
     only those acting on particles ``awake ..`` (the others are asleep).
@@ -209,7 +209,7 @@ def _hold(scr, i, n, x, y):
             scr[i, _UYY] = 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
     """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
 
@@ -241,7 +241,7 @@ def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
     pe = scr[:, _PX:_PY + 1]
     for j in range(lo, n - 1):
         ex, ey, inv, sqrt_length, rate = segment(pe, vel, j)
-        tension, _ = fc.segment_tension(forces, sqrt_length, rate)
+        tension, _ = fc.segment_tension(forces, sqrt_length, rate, s.history, j)
         length = 1.0 / inv
         ts = fc.spring_tension(forces, length)
         td = tension - ts
@@ -318,7 +318,7 @@ def _reduce(dxx, dxy, dyy, rx, ry, pxx, pxy, pyy, p_inv, prx, pry, cxx, cxy, cyx
             ry - (cxy * arx + cyy * ary) * p_inv)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _solve(scr, lo, k, n, lo_from, hi_from, dt, forces, vel):
     """Twisted block Thomas on rows lo..n-1: eliminate up from row lo and down from row
     n-1 towards row k (the two chains of dependent divisions run side by side), solve row
@@ -406,7 +406,7 @@ def _solve(scr, lo, k, n, lo_from, hi_from, dt, forces, vel):
                 wdy = wy
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _contact_changes(s, scr, awake, n, dt, forces):
     """Update the active set from the last solve; returns the first and the last changed
     row (n, -1: none)."""
@@ -658,10 +658,15 @@ class _ImplicitBase(Method):
 
     @classmethod
     def advance(cls, state, c, model: Model, nsteps: int) -> int:
+        unsupported = [m.__name__ for m in model.modules
+                       if m.ACTS_ON == "pair" or getattr(m, "HISTORY_ROWS", 0)]
+        if unsupported:  # the stage evaluates segments twice a step and has no pair stage
+            raise ValueError(f"{cls.name} does not take pair terms or modules with history "
+                             f"yet ({', '.join(unsupported)}): use method = \"reference\"")
         cap = len(state.pos)
         k = model.constants(contact)
         e = contact.restitution(k) if k is not None else 1.0
-        return advance(state, c, model.forces, nsteps, cls.scheme, e,
+        return kernel_for(advance, model)(state, c, model.forces, nsteps, cls.scheme, e,
                        np.empty((cap, N_SCRATCH)), np.empty((N_BENDING_ROWS, cap)), sleep_arg(c))
 
 

@@ -37,7 +37,8 @@ from ..model import Model
 from ..state import C_ASLEEP, C_N, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
 from ..feeding import move_feed
-from .step import angle, book, finish_step, hinge, larger, log_landing, segment, sleep_arg
+from .step import (angle, book, finish_step, hinge, kernel_for, larger, log_landing, segment,
+                   sleep_arg)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -53,7 +54,7 @@ def _landings(s, awake, n, t, gap):
             log_landing(s, i, t, gap)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _update(s, forces, i, fx, fy, tx, ty, lam, m, dt):
     """Move particle i under the internal force (fx, fy), the particle forces, the ground
     and friction; returns its ledger increments (numerical damping, friction, ground
@@ -95,13 +96,24 @@ def _update(s, forces, i, fx, fy, tx, ty, lam, m, dt):
     return d_num, d_fric, d_cont, w_bound, d_air, lands
 
 
-# rows of the scratch array ``state.work`` (of its WORK_ROWS, the last two are unused)
-W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_TOP, W_SHEAR_BOTTOM = range(6)
-N_ROWS = 6
+# rows of the scratch array ``state.work``
+W_EX, W_EY, W_INV_L, W_TENSION, W_SHEAR_TOP, W_SHEAR_BOTTOM, W_PAIR_X, W_PAIR_Y = range(8)
+N_ROWS = 6  # without the pair rows (for internal_forces)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _resultants(pos, vel, n, forces, w, awake=0):
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
+def _pairs(s, forces, awake, n):
+    """The pair terms' forces on particles awake .. n-1 into rows W_PAIR_X, W_PAIR_Y (no
+    code at all for a model without pair terms); returns their ledger tuple (powers)."""
+    if fc.has_pairs(forces):
+        for i in range(awake, n):
+            s.work[W_PAIR_X, i] = 0.0
+            s.work[W_PAIR_Y, i] = 0.0
+    return fc.pair_forces(forces, s.pos, s.vel, awake, n, s.work[W_PAIR_X], s.work[W_PAIR_Y])
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
+def _resultants(pos, vel, n, forces, w, history, dt, awake=0):
     """Each segment's tension and shear, in the rows of ``w`` (see :func:`_resultant`).
 
     Two loops with independent iterations (segments, hinges) over contiguous rows: no
@@ -118,7 +130,8 @@ def _resultants(pos, vel, n, forces, w, awake=0):
     for jj in range(n - 1 - lo):
         j = jj + lo
         ex, ey, inv, length, rate = segment(pos, vel, j)
-        tension, power = fc.segment_tension(forces, length, rate)
+        tension, power = fc.segment_tension(forces, length, rate, history, j)
+        fc.advance_history(forces, history, j, length, rate, dt)
         w[W_EX, j] = ex
         w[W_EY, j] = ey
         w[W_INV_L, j] = inv
@@ -160,14 +173,14 @@ def _resultant(w, j):
             w[W_TENSION, j] * w[W_EY, j] - shear * w[W_EX, j])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")  # not cached: see step.kernel_for
 def internal_forces(pos, vel, forces):
     """Segment + hinge forces on each particle (the kernel's own evaluation; for tests),
     and the ledger powers (segments, hinges)."""
     n = pos.shape[0]
     w = np.zeros((N_ROWS, n))
     out = np.zeros((n, 2))
-    d_seg, d_hinge, _ = _resultants(pos, vel, n, forces, w)
+    d_seg, d_hinge, _ = _resultants(pos, vel, n, forces, w, np.zeros((0, n)), 0.0)
     for i in range(n):
         rx, ry = _resultant(w, i)
         out[i, 0] += rx
@@ -179,7 +192,7 @@ def internal_forces(pos, vel, forces):
     return out, d_seg, d_hinge
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _move(s, c, forces, awake, n):
     """Move particles awake .. n-1 under their resultants, the particle forces, the ground
     and friction.
@@ -206,10 +219,15 @@ def _move(s, c, forces, awake, n):
     for ii in range(n - awake):
         i = ii + awake
         rx, ry = _resultant(w, i)
+        fx = rx - prev_x
+        fy = ry - prev_y
+        if fc.has_pairs(forces):  # a compile-time constant: no code without pair terms
+            fx += w[W_PAIR_X, i]
+            fy += w[W_PAIR_Y, i]
         ex = w[W_EX, i]
         ey = w[W_EY, i]
-        a, b, d, e, f, lands = _update(s, forces, i, rx - prev_x, ry - prev_y, ex + prev_ex,
-                                       ey + prev_ey, lam, m, dt)
+        a, b, d, e, f, lands = _update(s, forces, i, fx, fy, ex + prev_ex, ey + prev_ey, lam,
+                                       m, dt)
         prev_x = rx
         prev_y = ry
         prev_ex = ex
@@ -256,7 +274,9 @@ def advance(s, c, forces, nsteps, sleep=None):
         awake = 0
         if sleep is not None:
             awake = s.counts[C_ASLEEP]
-        d_seg, d_hinge, max_angle = _resultants(s.pos, s.vel, n, forces, w, awake)
+        d_seg, d_hinge, max_angle = _resultants(s.pos, s.vel, n, forces, w, s.history, dt,
+                                                awake)
+        d_pair = _pairs(s, forces, awake, n)
         if fc.has_ground(forces) and landing_due:
             _landings(s, awake, n, t, gap)
         d_num, d_fric, d_cont, w_bound, d_part, landings = _move(s, c, forces, awake, n)
@@ -267,6 +287,7 @@ def advance(s, c, forces, nsteps, sleep=None):
         fc.book_friction(s, forces, (d_fric,), 1.0)
         fc.book_ground(s, forces, (d_cont,), 1.0)
         fc.book_particles(s, forces, d_part, 1.0)
+        fc.book_pairs(s, forces, d_pair, dt)
         finish_step(s, c, forces, t, v_feed, sleep)
         if sleep is not None and s.counts[C_ASLEEP] < awake:
             landing_due = True  # the woken particles were not moved in this step
@@ -281,4 +302,4 @@ class SemiImplicitEuler(Method):
 
     @staticmethod
     def advance(state, c, model: Model, nsteps: int) -> int:
-        return advance(state, c, model.forces, nsteps, sleep_arg(c))
+        return kernel_for(advance, model)(state, c, model.forces, nsteps, sleep_arg(c))

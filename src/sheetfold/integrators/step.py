@@ -72,7 +72,7 @@ def book(s, max_angle, d_num, w_bound):
     s.acc[A_W_BOUNDARY] += w_bound
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def finish_step(s, c, forces, t, v_feed, sleep):
     """The end of a step of every method: the clock, the fed length and the insertion of a
     fed particle, the sleep boundary (``sleep``: None or True)."""
@@ -100,6 +100,27 @@ def log_landing(s, i, t, gap):
         s.counts[C_TOUCHDOWNS] = k + 1
     if i > top_landed:
         s.counts[C_TOP_LANDED] = i
+
+
+def kernel_for(kernel, model):
+    """The compiled kernel to run this model with.
+
+    The on-disk cache keeps one index per kernel, listing the argument types of every
+    compiled version; a model with a force module from outside the package (a test's, a
+    study's) would put a type there that a process which cannot import that module fails to
+    unpickle, breaking the kernel for everyone.  Such models get the same kernel compiled
+    in memory only (its own dispatcher, no cache).  For the same reason the functions the
+    kernels call with ``forces`` are not cached themselves (they are compiled into the
+    cached kernel, which is all that is loaded).
+    """
+    if model.cacheable:
+        return kernel
+    if kernel not in _IN_MEMORY:
+        _IN_MEMORY[kernel] = njit(**kernel.targetoptions)(kernel.py_func)
+    return _IN_MEMORY[kernel]
+
+
+_IN_MEMORY: dict = {}
 
 
 def sleep_arg(c) -> bool | None:
