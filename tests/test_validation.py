@@ -239,6 +239,36 @@ def test_cli_elastica_json(tmp_path, capsys):
     assert fig.stat().st_size > 10_000
 
 
+# one cheap Table II row: the figure's location is under test, not the physics
+QUICK_BEAM = ["validate", "damped-beam", "--particles", "21", "--viscosity", "10",
+              "--convergence", "none"]
+
+
+def test_cli_figure_goes_under_runs_by_default(tmp_path, monkeypatch):
+    # run from anywhere (a clone's root included), the default must not write docs/...
+    monkeypatch.chdir(tmp_path)
+    assert main(QUICK_BEAM) == 0
+    assert (tmp_path / "runs" / "validation" / "damped_beam.png").stat().st_size > 10_000
+    assert not (tmp_path / "docs").exists()
+
+
+def test_cli_figure_goes_into_out(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(QUICK_BEAM + ["--out", str(tmp_path / "figs")]) == 0
+    assert (tmp_path / "figs" / "damped_beam.png").stat().st_size > 10_000
+    assert not (tmp_path / "runs").exists()
+
+
+def test_cli_out_naming_a_file_exits_2(tmp_path, capsys):
+    path = tmp_path / "taken"
+    path.write_text("not a folder")
+    # refused before anything is simulated, so the full-size defaults cost nothing
+    assert main(["validate", "elastica", "--out", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and str(path) in err
+    assert path.read_text() == "not a folder"
+
+
 @pytest.mark.parametrize("argv,flag", [
     (["validate", "damped-beam", "--youngs-modulus=-4e9"], "--youngs-modulus"),
     (["validate", "damped-beam", "--viscosity", "abc"], "--viscosity"),

@@ -1,7 +1,9 @@
 """``sheetfold validate elastica`` and ``sheetfold validate damped-beam``.
 
 Each prints a table with PASS/FAIL per row (``--json``: ``{"rows": [...], ...}`` on stdout,
-the table on stderr) and writes a figure.  A failed tolerance is reported, not an error:
+the table on stderr) and writes a figure into ``--out`` (default ``runs/validation``, never a
+path relative to the repository: run from a clone, a default of ``docs/validation`` would
+rewrite the committed figure).  A failed tolerance is reported, not an error:
 the exit status is 0; bad options exit 2 through :class:`~sheetfold.params.ParameterError`.
 """
 
@@ -15,8 +17,9 @@ from pathlib import Path
 
 from ..params import ParameterError
 
-DEFAULT_FIGURES = {"elastica": "docs/validation/elastica.png",
-                   "damped-beam": "docs/validation/damped_beam.png"}
+#: where the figures go unless --out says otherwise (runs/ is where every command writes)
+DEFAULT_OUT = "runs/validation"
+FIGURE_NAMES = {"elastica": "elastica.png", "damped-beam": "damped_beam.png"}
 
 
 def _positive(flag: str, value: float) -> float:
@@ -65,8 +68,11 @@ def _material(parser: argparse.ArgumentParser, defaults: dict) -> None:
 def _output(parser: argparse.ArgumentParser, name: str) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print the results as JSON on stdout (the table goes to stderr)")
-    parser.add_argument("--figure", default=DEFAULT_FIGURES[name],
-                        help="PNG to write (default %(default)s)")
+    parser.add_argument("--out", default=DEFAULT_OUT,
+                        help=f"folder for the figure, OUT/{FIGURE_NAMES[name]} (default "
+                             "%(default)s; the committed one: --out docs/validation)")
+    parser.add_argument("--figure", default=None,
+                        help=f"PNG to write instead of OUT/{FIGURE_NAMES[name]}")
     parser.add_argument("--no-figure", action="store_true", help="write no figure")
 
 
@@ -127,12 +133,30 @@ def _emit(args, result: dict, table: list[str]) -> None:
         print(text)
 
 
-def _figure(args, plot, *a) -> None:
+def _figure_path(args) -> Path | None:
+    """The figure's path, checked (and its folder made) before any work is done."""
     if args.no_figure:
+        return None
+    if args.figure is not None:
+        path = Path(args.figure)
+        if not path.parent.is_dir():
+            raise ParameterError("--figure", str(path), "a path in an existing folder")
+    else:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ParameterError("--out", str(out), "a folder (this is a file)")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ParameterError("--out", str(out), "a folder that can be created",
+                                 e.strerror) from None
+        path = out / FIGURE_NAMES[args.validation]
+    return path
+
+
+def _figure(path: Path | None, plot, *a) -> None:
+    if path is None:
         return
-    path = Path(args.figure)
-    if not path.parent.exists():
-        raise ParameterError("--figure", str(path), "a path in an existing folder")
     plot(*a, path)
     print(f"figure: {path}", file=sys.stderr)
 
@@ -155,6 +179,7 @@ def cmd_elastica(args: argparse.Namespace) -> int:
         raise ParameterError("--numerical-damping", args.numerical_damping, "in (0, 1)")
     if args.critical_multiple is not None:
         _positive("--critical-multiple", args.critical_multiple)
+    figure = _figure_path(args)
     loads = None
     if args.end_shortening is not None:
         loads = _numbers("--end-shortening", args.end_shortening, [])
@@ -186,7 +211,7 @@ def cmd_elastica(args: argparse.Namespace) -> int:
                      f"{r['deflection_sim']:11.5f} {100 * r['error']:7.3f}% "
                      f"{100 * r['error_effective_length']:8.4f}%  {_pf(r['pass'])}")
     table.append(f"max |error| = {100 * result['max_abs_error']:.3f} %: {_pf(result['pass'])}")
-    _figure(args, el.plot, result, extras)
+    _figure(figure, el.plot, result, extras)
     _emit(args, result, table)
     return 0
 
@@ -213,6 +238,7 @@ def cmd_damped_beam(args: argparse.Namespace) -> int:
             raise ParameterError("--viscosity", nu,
                                  f"below {0.9 * nu / db.theory(beam, nu).damping_ratio:.4g} m^2/s",
                                  "mode 1 must be under-damped (zeta_1 < 0.9) to show peaks")
+    figure = _figure_path(args)
 
     def progress(r):
         print(f"  nu = {r['viscosity']:g} m^2/s, N = {r['particles']}: f_d = "
@@ -243,6 +269,6 @@ def cmd_damped_beam(args: argparse.Namespace) -> int:
     allrows = result["rows"] + result["convergence"]
     table.append(f"all rows: {_pf(all(r['pass'] for r in allrows))}")
     result["pass"] = all(r["pass"] for r in allrows)
-    _figure(args, db.plot, result, runs)
+    _figure(figure, db.plot, result, runs)
     _emit(args, result, table)
     return 0
