@@ -21,7 +21,7 @@ def test_examples_resolve_to_the_papers_cases():
     assert d.height_lc == pytest.approx(9.0)
     assert d.froude == pytest.approx(0.5)
     assert d.viscosity_ratio == pytest.approx(2.0)
-    assert d.gravitobending_length == pytest.approx(0.03994, rel=1e-3)  # NOTES.md
+    assert d.gravitobending_length == pytest.approx(0.03994, rel=1e-3)  # docs/paper-notes.md, Table I
     assert d.viscosity_scale == pytest.approx(270.0, rel=1e-3)
     qs = config.load(ROOT / "examples" / "quasistatic.toml")
     assert qs.derived.froude == pytest.approx(0.01)

@@ -121,7 +121,7 @@ class Feed:
         object.__setattr__(self, "speed", _positive("feed.speed", self.speed))
 
 
-#: Named options for every point the paper leaves open (see docs/model.md and NOTES.md).
+#: Named options for every point the paper leaves open (see docs/model.md and docs/paper-notes.md).
 #: Each maps to (choices, paper-literal value, default value).
 OPTION_CHOICES: dict[str, tuple[tuple[str, ...], str, str]] = {
     # Eq. 3-5 literally (lever a0(1+eps_i) resp. a0 for both arms) or the exact gradient of

@@ -11,7 +11,7 @@ Definitions (docs/fold_analysis.md gives the reasons and a figure on a simulated
   particles; fold 0 starts at the free lower end and is the start-up fold).  The touchdown
   ``i_{j+1}`` *closes* fold j: the descending sheet comes down and the fold is a closed loop.
 * **l_f** (``fold_length``) = ``(last - first) a0``, the rest length of sheet consumed by the
-  fold (half a period of the alternating pattern; NOTES.md).
+  fold (half a period of the alternating pattern; docs/paper-notes.md).
 * **Footprints**: the x where the fold began (particle ``first``) and where it closed
   (``last``), each when that particle touched down; their midpoint is the fold's **centre
   line**.  The **far end** is the fold particle farthest from the centre line.
