@@ -1875,7 +1875,7 @@ def register(subparsers) -> None:
     p.add_argument("--set", action="append", default=[], metavar="[STUDY.]KEY=VALUE",
                    help="change a study setting (TOML value; repeatable)")
     p.add_argument("--method", default=None, help="time integrator for every study: auto "
-                   "(default: fast if available, else reference) or a method name")
+                   "(default: implicit-verlet, the studies' method, else reference) or a name")
     p.add_argument("--workers", type=int, default=1, help="case processes (default 1)")
     p.add_argument("--dry-run", action="store_true",
                    help="list the cases, done or not, with estimated times; run nothing")
