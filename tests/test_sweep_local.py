@@ -141,7 +141,12 @@ def _sigint_default() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_interrupted_sweep_resumes(tmp_path):
+@pytest.mark.parametrize("signum,group", [
+    (signal.SIGINT, True),    # Ctrl-C: the sweep and its case processes
+    (signal.SIGTERM, False),  # `kill PID`: the driver alone, which stops its cases
+    (signal.SIGHUP, True),    # a closed terminal: the whole process group
+], ids=["SIGINT-group", "SIGTERM-driver", "SIGHUP-group"])
+def test_interrupted_sweep_resumes(tmp_path, signum, group):
     f = sweep_file(tmp_path, """
 [sweep]
 workers = 1
@@ -157,14 +162,17 @@ workers = 1
     try:
         wait_for(lambda: (out / "cases" / slow.id / io.CHECKPOINT).exists(), 60,
                  "a checkpoint of the slow case")
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the sweep and its case processes
+        if group:
+            os.killpg(proc.pid, signum)
+        else:
+            os.kill(proc.pid, signum)
         text = proc.communicate(timeout=60)[0].decode()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130, text
-    assert "interrupted" in text
+    assert proc.returncode == 128 + signum, text
+    assert "interrupted" in text and "Traceback" not in text
     assert cases.read_record(out / "cases" / first.id)["status"] == "completed"
     rec = cases.read_record(out / "cases" / slow.id)
     assert rec["status"] == "interrupted" and not rec["final"]
@@ -172,14 +180,65 @@ workers = 1
     assert (out / "cases.csv").exists()
     t_first = (out / "cases" / first.id / "case.json").stat().st_mtime_ns
 
-    rep = engine.run_sweep(s, out, progress=False)
-    assert rep.ok and rep.skipped == 1 and rep.ran == 2
+    # restarted by the same command: the same sweep, so the folder is resumed, not refused
+    assert cli.main(["sweep", str(f), "--out", str(out), "--quiet"]) == 0
+    rep = json.loads((out / "sweep.json").read_text())
+    assert rep["name"] == s.name
     assert (out / "cases" / first.id / "case.json").stat().st_mtime_ns == t_first
+    assert "1 already done, skipped" in (out / "report.txt").read_text()
     rec = cases.read_record(out / "cases" / slow.id)
     assert rec["status"] == "completed" and rec["resumed"] is True
     summary = json.loads((out / "cases" / slow.id / io.SUMMARY).read_text())
     assert summary["stats"]["fed_length"] == pytest.approx(
         summary["parameters"]["run"]["fed_length"], rel=0.05)
+
+
+def test_out_holding_a_different_sweep_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    a = sweep_file(tmp_path, '[grid]\n"feed.froude" = [4.0]')
+    assert cli.main(["sweep", str(a), "--out", str(out), "--quiet"]) == 0
+    (done,) = out.glob("cases/*/case.json")
+    t_done = done.stat().st_mtime_ns
+    capsys.readouterr()
+
+    other = tmp_path / "other"
+    other.mkdir()
+    b = sweep_file(other, '[grid]\n"feed.froude" = [3.0]')
+    assert cli.main(["sweep", str(b), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "--force" in err and "resume" in err and str(a) in err
+    assert done.stat().st_mtime_ns == t_done  # nothing of the first sweep was touched
+    assert json.loads((out / "sweep.json").read_text())["sweep_file"] == str(a)
+    # a different base (--set) is a different sweep as well
+    assert cli.main(["sweep", str(a), "--out", str(out), "--quiet",
+                     "--set", "run.frames=6"]) == 2
+
+    # the same sweep again: resumed, nothing recomputed
+    assert cli.main(["sweep", str(a), "--out", str(out), "--quiet"]) == 0
+    assert "1 already done, skipped" in capsys.readouterr().out
+    assert done.stat().st_mtime_ns == t_done
+
+    # --force replaces it: only the new sweep's case is left
+    assert cli.main(["sweep", str(b), "--out", str(out), "--quiet", "--force"]) == 0
+    assert not done.exists()
+    assert len(list(out.glob("cases/*/case.json"))) == 1
+    assert json.loads((out / "sweep.json").read_text())["sweep_file"] == str(b)
+
+
+def test_out_that_is_a_file_or_a_run_is_refused(tmp_path, capsys):
+    f = sweep_file(tmp_path, '[grid]\n"feed.froude" = [4.0]')
+    path = tmp_path / "taken"
+    path.write_text("a file")
+    assert cli.main(["sweep", str(f), "--out", str(path), "--quiet"]) == 2
+    assert str(path) in capsys.readouterr().err
+    assert path.read_text() == "a file"
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / io.SUMMARY).write_text("{}")
+    assert cli.main(["sweep", str(f), "--out", str(run), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(run) in err and io.SUMMARY in err
+    assert not (run / "cases").exists()
 
 
 def test_bisection_end_to_end(tmp_path):

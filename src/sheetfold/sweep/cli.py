@@ -15,10 +15,16 @@ sheetfold sweep plot DIR [--x DIM] [--y VAR] [--hue DIM] [--figures DIR]
 
 Runs every case of a sweep file (grids, lists, zipped keys, bisection; docs/sweeps.md) on
 all local cores, or on a Dask cluster with --scheduler.  Finished cases are skipped when
-the sweep is run again; an interrupted sweep resumes.  Results: DIR/cases.csv,
+the sweep is run again; an interrupted sweep resumes.  DIR holding a different sweep is
+refused (rerun that sweep to resume it, or --force to replace it).  Results: DIR/cases.csv,
 DIR/dataset.nc, DIR/cases/<id>/.  Exit status: 0 all cases completed, 1 some failed,
-2 bad input, 130 interrupted.
+2 bad input, 130 / 143 / 129 interrupted by SIGINT / SIGTERM / SIGHUP (rerun to resume).
 """
+
+
+#: signals that interrupt a sweep (all as Ctrl-C does)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, n))
 
 
 def register(subparsers) -> None:
@@ -33,7 +39,8 @@ def register(subparsers) -> None:
                    help="Dask scheduler address (tcp://HOST:PORT); `local` for the local pool")
     p.add_argument("--workers", type=int, default=None,
                    help="local case processes (default: all cores)")
-    p.add_argument("--force", action="store_true", help="recompute finished cases")
+    p.add_argument("--force", action="store_true",
+                   help="recompute finished cases (and replace a different sweep in --out)")
     p.add_argument("--retry-failed", action="store_true",
                    help="recompute cases that failed (finished completed cases are kept)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -73,10 +80,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return _dry_run(spec, out)
     from .engine import run_sweep
 
-    def on_term(signum, frame):
+    # SIGTERM (kill, batch schedulers) and SIGHUP (a closed terminal or ssh session) stop the
+    # sweep as Ctrl-C does: running cases save a checkpoint, finished ones are kept, and the
+    # exit status says which signal it was (128 + its number).  Only the first signal
+    # interrupts: a second one (a scheduler repeating its SIGTERM) must not break off the
+    # bounded wait in which the cases save their state.
+    received: list[int] = []
+
+    def on_signal(signum, frame):
+        if received:
+            return
+        received.append(signum)
         raise KeyboardInterrupt
 
-    old = signal.signal(signal.SIGTERM, on_term)
+    old = {s: signal.signal(s, on_signal) for s in STOP_SIGNALS}
     try:
         if not args.quiet:
             print(f"sheetfold sweep {spec.name}: {spec.estimated_cases()} cases"
@@ -85,10 +102,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                            force=args.force, retry_failed=args.retry_failed,
                            progress=not args.quiet)
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
     print(report.text(spec.coord_names))
     if report.interrupted:
-        return 130
+        return 128 + int(received[0] if received else signal.SIGINT)
     return 0 if not report.failed else 1
 
 

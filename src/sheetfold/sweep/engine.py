@@ -633,13 +633,64 @@ def plan(spec: sp.SweepSpec):
 def run_sweep(spec: sp.SweepSpec, out: str | Path, *, scheduler: str | None = None,
               workers: int | None = None, force: bool = False, retry_failed: bool = False,
               progress: bool = True, executor=None) -> SweepReport:
-    """Run (or resume) a sweep into ``out``; returns the report after writing the tables."""
+    """Run (or resume) a sweep into ``out``; returns the report after writing the tables.
+
+    ``out`` holding a different sweep (see :func:`check_out`) is refused unless ``force``,
+    which replaces it.
+    """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / cases.CASES).mkdir(exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise sp.SweepError("--out", str(out), "a folder (this is a file)")
+    # checked before anything is written into the folder (a refused one is left as it was)
+    replace = out.is_dir() and check_out(spec, out, force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / cases.CASES).mkdir(exist_ok=True)
+    except OSError as e:
+        raise sp.SweepError("--out", str(out), "a folder that can be created and written",
+                            e.strerror or type(e).__name__) from None
     with _lock(out):
+        if replace:
+            _clear(out)
         return _run(spec, out, scheduler=scheduler, workers=workers, force=force,
                     retry_failed=retry_failed, progress=progress, executor=executor)
+
+
+def check_out(spec: sp.SweepSpec, out: Path, force: bool) -> bool:
+    """Whether ``out`` holds a different sweep that ``force`` is to replace.
+
+    The same sweep (equal :data:`results.IDENTITY_KEYS`) is resumed; a different one, or a
+    single run's folder, is refused (never overwritten) unless ``force``.
+    """
+    old = results.read_sweep_json(out)
+    if old is None:
+        # no sweep.json: a new folder, or one with unrelated files (the sweep file itself,
+        # say), is fine; a single run's folder is not a sweep's to write into
+        run = [n for n in (io.SUMMARY, io.CONFIG, io.TRAJECTORY, io.CHECKPOINT)
+               if (out / n).exists()]
+        if run and not force:
+            raise sp.SweepError("--out", str(out), "a sweep folder (or a new one)",
+                                f"it holds a run ({', '.join(run)}): choose another --out, "
+                                "or --force to write the sweep into it anyway")
+        return False
+    if old and results.sweep_identity(old) == results.sweep_data(spec)["identity"]:
+        return False
+    if force:
+        return True
+    what = (f"the sweep {old.get('name')!r} (from {old.get('sweep_file')})" if old
+            else "an unreadable sweep.json")
+    raise sp.SweepError("--out", str(out), "a folder holding this sweep (or none)",
+                        f"it holds {what}, which runs other cases: rerun that sweep file to "
+                        f"resume it, choose another --out, or add --force to replace it")
+
+
+def _clear(out: Path) -> None:
+    """Remove another sweep's results (``--force`` over a different sweep)."""
+    for name in (results.CASES_CSV, results.CASES_PARQUET, results.BISECT_CSV, results.DATASET,
+                 results.SWEEP_JSON, "report.txt"):
+        (out / name).unlink(missing_ok=True)
+    for folder in (out / cases.CASES).iterdir():
+        cases.wipe(folder)
 
 
 @contextlib.contextmanager

@@ -31,7 +31,31 @@ def write_text_atomic(path: Path, text: str) -> None:
     cases.write_bytes_atomic(Path(path), text.encode())
 
 
-def write_sweep_json(out: Path, spec) -> None:
+#: the sweep.json entries that decide which cases a sweep runs (two sweeps with equal
+#: entries are the same sweep: a rerun resumes it; name, paths and comments do not count)
+IDENTITY_KEYS = ("base", "swept_keys", "grid", "zip", "bisect")
+
+
+def sweep_identity(data: dict) -> str:
+    """A digest of a sweep.json's :data:`IDENTITY_KEYS` (as read back from the file)."""
+    import hashlib
+
+    ident = json.loads(json.dumps({k: data.get(k) for k in IDENTITY_KEYS}, default=str))
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def read_sweep_json(out: Path) -> dict | None:
+    """The sweep.json of a sweep folder; None if there is none, {} if it is unreadable."""
+    try:
+        data = json.loads((Path(out) / SWEEP_JSON).read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def sweep_data(spec) -> dict:
     data = {"name": spec.name, "sheetfold_version": __version__, "created": cases.now(),
             "sweep_file": str(spec.path) if spec.path else None,
             "base_file": str(spec.base_path) if spec.base_path else None,
@@ -44,9 +68,14 @@ def write_sweep_json(out: Path, spec) -> None:
                                                      "scale", "predicate", "points",
                                                      "max_rounds")},
             "text": spec.text}
+    data["identity"] = sweep_identity(data)
+    return data
+
+
+def write_sweep_json(out: Path, spec) -> None:
     from .. import io
 
-    io.write_json_atomic(Path(out) / SWEEP_JSON, data)
+    io.write_json_atomic(Path(out) / SWEEP_JSON, sweep_data(spec))
 
 
 def columns(rows: list[dict[str, Any]]) -> list[str]:

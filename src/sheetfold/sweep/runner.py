@@ -133,10 +133,18 @@ def warm() -> None:
         pass
 
 
+def _stop_like_sigint() -> None:
+    """SIGINT, SIGTERM and SIGHUP all interrupt the case (it saves a checkpoint): a signal
+    sent to the whole process group (a batch scheduler's SIGTERM, a closed terminal's SIGHUP)
+    must leave the running cases resumable, as Ctrl-C does."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.default_int_handler)
+
+
 def local_child(payload: dict[str, Any], folder: str) -> None:
     """Entry of a local case process (forked from a warm server)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _stop_like_sigint()
     execute(payload, Path(folder))
 
 
@@ -157,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     task = json.loads((folder / cases.TASK_JSON).read_text())
     threading.Thread(target=_watch_parent, args=(folder, bool(task.get("scratch"))),
                      daemon=True).start()
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    _stop_like_sigint()
     rec = execute(task["payload"], folder)
     return 0 if rec.get("final") else 130
 
