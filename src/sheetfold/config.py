@@ -66,6 +66,10 @@ KEYS: dict[str, dict[str, tuple[str, Any, str]]] = {
     },
 }
 
+#: the most particles a sheet may start with (the paper's case has 91); more is a typo (a
+#: spacing in the wrong unit), and would exhaust memory before the first step
+MAX_PARTICLES = 1_000_000
+
 #: groups of keys of which at most one may be given
 EXCLUSIVE = [
     ("sheet", ("viscosity", "viscosity_ratio")),
@@ -166,18 +170,24 @@ def from_dict(data: dict[str, Any]) -> Problem:
 
     if "n_particles" in nu:
         n = _int("numerics.n_particles", nu.pop("n_particles"))
-        if n < 5:
-            raise ParameterError("numerics.n_particles", n, ">= 5")
+        if not 5 <= n <= MAX_PARTICLES:
+            raise ParameterError("numerics.n_particles", n, f">= 5 and <= {MAX_PARTICLES}")
     else:
         if "spacing" in nu:
-            a0 = nu.pop("spacing")
+            key, a0 = "numerics.spacing", nu.pop("spacing")
             if isinstance(a0, bool) or not isinstance(a0, (int, float)) or not a0 > 0:
                 raise ParameterError("numerics.spacing", a0, "> 0")
         else:
-            slc = nu.pop("spacing_lc", KEYS["numerics"]["spacing_lc"][1])
+            key, slc = "numerics.spacing_lc", nu.pop("spacing_lc", KEYS["numerics"]["spacing_lc"][1])
             if isinstance(slc, bool) or not isinstance(slc, (int, float)) or not slc > 0:
                 raise ParameterError("numerics.spacing_lc", slc, "> 0")
             a0 = slc * l_c
+        # checked before int(): H / a0 can be inf, and a huge chain would only fail later
+        # allocating its arrays
+        if not height / a0 <= MAX_PARTICLES:
+            raise ParameterError(key, a0 if key == "numerics.spacing" else slc,
+                                 f"at most {MAX_PARTICLES} particles over the feed height",
+                                 f"feed.height / a0 = {height / a0:.3g}")
         n = max(5, int(round(height / a0)) + 1)
     spacing = height / (n - 1)
     dt = nu.pop("dt", "auto")
@@ -202,7 +212,32 @@ def from_dict(data: dict[str, Any]) -> Problem:
         if "frames" in rn:
             _int("run.frames", rn["frames"])
         run = Run(fed_length=fed, **rn)
-    return Problem(sheet=sheet, feed=feed, numerics=numerics, run=run)
+    return _checked(spacing, sheet=sheet, feed=feed, numerics=numerics, run=run)
+
+
+#: the key behind each term of the stability limit (``Derived.dt_limiting_term``)
+_DT_TERM_KEYS = {"axial": "sheet.youngs_modulus", "bending": "sheet.youngs_modulus",
+                 "contact": "numerics.contact_stiffness_factor", "viscous": "sheet.viscosity"}
+
+
+def _checked(spacing: float, **parts: Any) -> Problem:
+    """Build the Problem, refusing values each valid alone whose combination leaves floating
+    point (found by the fuzz tests: a 1e-300 m feed height makes k_b/a0^3 divide by zero, a
+    1e20 Pa s viscosity an automatic dt of 0, which would never advance)."""
+    try:
+        problem = Problem(**parts)
+        dt, d = problem.dt, problem.derived
+    except (ZeroDivisionError, OverflowError) as e:
+        raise ParameterError("numerics.spacing", spacing, "a particle spacing for which the "
+                             "chain's stiffnesses are finite numbers",
+                             f"it follows from feed.height and the spacing keys; {e}") from None
+    if not (math.isfinite(dt) and dt > 0):
+        key = _DT_TERM_KEYS.get(d.dt_limiting_term, "numerics.dt")
+        section, name = key.split(".")
+        value = getattr(getattr(problem, section), name, None)
+        raise ParameterError(key, value, "a value for which the time step is a number > 0",
+                             f"the {d.dt_limiting_term} stability limit gives dt = {dt!r} s")
+    return problem
 
 
 def to_dict(problem: Problem) -> dict[str, Any]:

@@ -219,6 +219,11 @@ class SweepSpec:
         return n * (2 + self.bisect.points * self.bisect.rounds_needed())
 
 
+#: the most values one swept key, and the most points a grid, may have: more is a typo (a
+#: range's step in the wrong unit) that would otherwise exhaust memory while planning
+MAX_VALUES = 100_000
+
+
 def _tidy(v: float) -> float:
     """Round a generated value to 12 significant digits (stable ids, readable coordinates)."""
     return float(f"{float(v):.12g}")
@@ -253,6 +258,8 @@ def _flatten(table: dict[str, Any], where: str, forms: bool = True) -> dict[str,
 
     With ``forms``, a dict whose keys are value forms (``logspace`` ...) is a value.
     """
+    if not isinstance(table, dict):  # `grid = 3` instead of a [grid] table
+        raise SweepError(where, table, "a table of section.key = values")
     out: dict[str, Any] = {}
     for k, v in table.items():
         if isinstance(v, dict) and "." not in k and not (forms and _is_form(v)):
@@ -297,11 +304,16 @@ def expand_values(where: str, spec: Any) -> tuple[tuple, str | None]:
             if form == "range":
                 if not c > 0 or b < a:
                     raise SweepError(f"{where}.range", arg, "[start, stop >= start, step > 0]")
-                n = int(math.floor((b - a) / c + 1e-9)) + 1
+                count = (b - a) / c  # inf for a huge span over a tiny step
+                if not count < MAX_VALUES:
+                    raise SweepError(f"{where}.range", arg, f"at most {MAX_VALUES} values",
+                                     f"(stop - start) / step = {count:.3g}")
+                n = int(math.floor(count + 1e-9)) + 1
                 raw = [a + i * c for i in range(n)]
             else:
-                if not isinstance(arg[2], int) or arg[2] < 1:
-                    raise SweepError(f"{where}.{form}", arg, "a count that is an integer >= 1")
+                if not isinstance(arg[2], int) or not 1 <= arg[2] <= MAX_VALUES:
+                    raise SweepError(f"{where}.{form}", arg,
+                                     f"a count that is an integer from 1 to {MAX_VALUES}")
                 if form == "linspace":
                     raw = list(np.linspace(a, b, int(c)))
                 else:
@@ -471,6 +483,10 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
                      rtol=rtol, scale=scale, points=points, max_rounds=max_rounds)
     if not grid and not zips and bis is None:
         raise SweepError("grid", None, "given (or zip, or bisect): nothing is swept")
+    n_points = math.prod([len(a.values) for a in grid] + [len(z) for z in zips])
+    if n_points > MAX_VALUES:
+        raise SweepError("grid", n_points, f"at most {MAX_VALUES} points (grid x zip)",
+                         " x ".join(f"{a.dim}: {len(a.values)}" for a in grid))
 
     name = sw.get("name", path.stem if path is not None else "sweep")
     workers = sw.get("workers")
