@@ -42,26 +42,35 @@ def wait_for(cond, timeout: float, what: str):
 
 
 class Cluster:
-    """A scheduler and ``n`` single-threaded workers (no nanny: killing one kills it)."""
+    """A scheduler and ``n`` single-threaded workers (no nanny: killing one kills it);
+    with ``certs`` (:func:`temporary_certificates`) every connection is TLS."""
 
-    def __init__(self, tmp: Path, n: int = 2):
+    def __init__(self, tmp: Path, n: int = 2, certs: dict[str, Path] | None = None):
         self.tmp = tmp
         self.procs: list[subprocess.Popen] = []
         self.workers: dict[str, subprocess.Popen] = {}
         port = free_port()
-        self.address = f"tcp://{HOST}:{port}"
+        scheme = "tls" if certs else "tcp"
+        self.address = f"{scheme}://{HOST}:{port}"
+        tls = [] if not certs else ["--tls-ca-file", str(certs["ca_file"]),
+                                    "--tls-cert", str(certs["cert"]),
+                                    "--tls-key", str(certs["key"])]
+        security = None if not certs else distributed.security.Security(
+            require_encryption=True, tls_ca_file=str(certs["ca_file"]),
+            tls_client_cert=str(certs["cert"]), tls_client_key=str(certs["key"]))
         try:
-            self._start(["scheduler", "--host", HOST, "--port", str(port), "--no-dashboard"],
-                        "scheduler")
+            self._start(["scheduler", "--host", HOST, "--port", str(port), "--no-dashboard",
+                         "--protocol", scheme, *tls], "scheduler")
             wait_for(lambda: self._listening(port), 60, "the scheduler to listen")
             for i in range(n):
                 wport = free_port()
                 p = self._start(["worker", self.address, "--nworkers", "1", "--nthreads", "1",
                                  "--no-dashboard", "--no-nanny", "--host", HOST,
                                  "--worker-port", str(wport), "--name", f"w{i}",
-                                 "--local-directory", str(tmp / f"w{i}")], f"w{i}")
-                self.workers[f"tcp://{HOST}:{wport}"] = p
-            with distributed.Client(self.address, timeout=30, set_as_default=False) as c:
+                                 "--local-directory", str(tmp / f"w{i}"), *tls], f"w{i}")
+                self.workers[f"{scheme}://{HOST}:{wport}"] = p
+            with distributed.Client(self.address, timeout=30, set_as_default=False,
+                                    security=security) as c:
                 c.wait_for_workers(n, timeout=60)
         except BaseException:
             self.close()
@@ -223,3 +232,111 @@ scratch = "{tmp_path / 'scratch'}"
     # the orphaned case process of the killed worker noticed and cleaned its scratch folder
     wait_for(lambda: not any(scratch.iterdir()), 20,
              "the orphaned case to clean up")
+
+
+# -- a secure cluster ----------------------------------------------------------------------
+
+def temporary_certificates(folder: Path) -> dict[str, Path]:
+    """A self-signed certificate and its key (Dask's ``Security.temporary``, which needs the
+    ``cryptography`` package), written to PEM files: the certificate is its own authority, and
+    the one pair serves the scheduler, the workers and the client."""
+    sec = distributed.security.Security.temporary()
+    paths = {"ca_file": folder / "ca.pem", "cert": folder / "cert.pem", "key": folder / "key.pem"}
+    paths["ca_file"].write_text(sec.tls_ca_file)
+    paths["cert"].write_text(sec.tls_client_cert)
+    paths["key"].write_text(sec.tls_client_key)
+    for p in paths.values():
+        p.chmod(0o600)
+    return paths
+
+
+@pytest.fixture
+def tls_cluster(tmp_path):
+    folder = tmp_path / "tls-cluster"
+    folder.mkdir()
+    certs = temporary_certificates(folder)
+    c = Cluster(folder, n=1, certs=certs)
+    c.certs = certs
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def test_sweep_on_a_tls_cluster(tmp_path, tls_cluster, capsys):
+    f = sweep_file(tmp_path, '[grid]\n"feed.froude" = [1.0, 2.0]')
+    certs = tls_cluster.certs
+    assert tls_cluster.address.startswith("tls://127.0.0.1:")
+
+    # without certificates a tls:// scheduler is refused before anything is written
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(f), "--out", str(out), "--scheduler", tls_cluster.address,
+                     "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--scheduler" in err and "--tls-ca-file" in err and "distributed.comm.tls" in err
+    assert not out.exists()
+
+    # certificates from the options
+    assert cli.main(["sweep", str(f), "--out", str(out), "--scheduler", tls_cluster.address,
+                     "--tls-ca-file", str(certs["ca_file"]), "--tls-cert", str(certs["cert"]),
+                     "--tls-key", str(certs["key"]), "--quiet"]) == 0
+    for cid in (t.id for t in engine.plan(sp.load(f)).initial()):
+        rec = cases.read_record(out / "cases" / cid)
+        assert rec["status"] == "completed" and rec["worker"].startswith("tls://127.0.0.1:")
+    assert "warning" not in capsys.readouterr().err  # TLS: nothing to warn about
+
+    # certificates from Dask's configuration (distributed.comm.tls.*), no options
+    dask = pytest.importorskip("dask")
+    out2 = tmp_path / "out2"
+    with dask.config.set({"distributed.comm.tls.ca-file": str(certs["ca_file"]),
+                          "distributed.comm.tls.client.cert": str(certs["cert"]),
+                          "distributed.comm.tls.client.key": str(certs["key"])}):
+        rep = engine.run_sweep(sp.load(f), out2, scheduler=tls_cluster.address, progress=False)
+    assert rep.ok and rep.ran == 2
+
+
+def test_tls_options_are_checked(tmp_path, capsys):
+    f = sweep_file(tmp_path, '[grid]\n"feed.froude" = [1.0]')
+    out = tmp_path / "out"
+    missing = tmp_path / "nope.pem"
+    assert cli.main(["sweep", str(f), "--out", str(out), "--scheduler", f"tls://{HOST}:1",
+                     "--tls-ca-file", str(missing), "--tls-cert", str(missing), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--tls-ca-file" in err and str(missing) in err
+    # certificates are for a tls:// scheduler only
+    (tmp_path / "ca.pem").write_text("x")
+    assert cli.main(["sweep", str(f), "--out", str(out), "--tls-ca-file",
+                     str(tmp_path / "ca.pem"), "--quiet"]) == 2
+    assert "tls://" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("address, warned", [
+    ("tcp://192.0.2.7:8786", True),      # another machine (TEST-NET-1, never contacted)
+    ("192.0.2.7:8786", True),            # no scheme is tcp for Dask
+    ("tcp://[2001:db8::1]:8786", True),
+    ("tcp://127.0.0.1:8786", False),
+    ("tcp://localhost:8786", False),
+    ("tcp://[::1]:8786", False),
+    ("tls://192.0.2.7:8786", False),     # encrypted
+])
+def test_plain_tcp_to_another_host_is_warned(address, warned):
+    msg = engine.insecure_scheduler_message(address)
+    assert (msg is not None) == warned
+    if warned:
+        assert address in msg and "unencrypted" in msg
+
+
+def test_the_warning_reaches_the_user(tmp_path, capsys, monkeypatch):
+    # the executor warns before it connects; the connection is made to fail at once, so no
+    # packet leaves this machine
+    def refuse(*a, **k):
+        raise OSError("connection refused (test)")
+
+    monkeypatch.setattr(distributed, "Client", refuse)
+    f = sweep_file(tmp_path, '[grid]\n"feed.froude" = [1.0]')
+    assert cli.main(["sweep", str(f), "--out", str(tmp_path / "out"), "--scheduler",
+                     "tcp://192.0.2.7:8786", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "sheetfold: warning: the scheduler tcp://192.0.2.7:8786" in err
+    assert "unencrypted" in err and "tls://" in err

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from ..params import ParameterError
 
 HELP = """\
-sheetfold sweep SWEEP.toml [--out DIR] [--scheduler tcp://HOST:PORT] [--workers N] [--force]
+sheetfold sweep SWEEP.toml [--out DIR] [--scheduler tls://HOST:PORT] [--workers N] [--force]
 sheetfold sweep plot DIR [--x DIM] [--y VAR] [--hue DIM] [--figures DIR]
 
 Runs every case of a sweep file (grids, lists, zipped keys, bisection; docs/sweeps.md) on
@@ -36,7 +37,15 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None,
                    help="output folder (default: [sweep] out, else runs/sweeps/<name>)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="Dask scheduler address (tcp://HOST:PORT); `local` for the local pool")
+                   help="Dask scheduler address (tls://HOST:PORT, tcp://HOST:PORT); `local` for "
+                        "the local pool")
+    t = p.add_argument_group("TLS (a tls:// scheduler; default: Dask's distributed.comm.tls.* "
+                             "configuration)")
+    t.add_argument("--tls-ca-file", default=None, metavar="PEM",
+                   help="certificate of the authority that signed the cluster's certificates")
+    t.add_argument("--tls-cert", default=None, metavar="PEM", help="this client's certificate")
+    t.add_argument("--tls-key", default=None, metavar="PEM",
+                   help="this client's private key (if not in --tls-cert)")
     p.add_argument("--workers", type=int, default=None,
                    help="local case processes (default: all cores)")
     p.add_argument("--force", action="store_true",
@@ -98,9 +107,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"sheetfold sweep {spec.name}: {spec.estimated_cases()} cases"
                   f"{' (estimated)' if spec.bisect else ''} -> {out}", file=sys.stderr)
-        report = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                           force=args.force, retry_failed=args.retry_failed,
-                           progress=not args.quiet)
+        with warnings.catch_warnings():
+            # a warning (a plain-TCP scheduler on another host) as one line, like the errors
+            warnings.showwarning = _show_warning
+            report = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                               force=args.force, retry_failed=args.retry_failed,
+                               progress=not args.quiet,
+                               tls={"ca_file": args.tls_ca_file, "cert": args.tls_cert,
+                                    "key": args.tls_key})
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
@@ -108,6 +122,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if report.interrupted:
         return 128 + int(received[0] if received else signal.SIGINT)
     return 0 if not report.failed else 1
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"sheetfold: warning: {message}", file=sys.stderr)
 
 
 def _dry_run(spec, out: Path) -> int:

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import math
 import multiprocessing as mp
 import multiprocessing.connection
@@ -25,6 +26,7 @@ import sys
 import tempfile
 import time
 import uuid
+import warnings
 from collections import Counter, deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -399,21 +401,108 @@ def remote_case(payload: dict[str, Any], shared_root: str | None = None,
     return {"record": rec, "files": files}
 
 
+class InsecureSchedulerWarning(UserWarning):
+    """A plain-TCP scheduler on another machine: the sweep's traffic is not encrypted."""
+
+
+#: what --tls-ca-file, --tls-cert and --tls-key name: Security's client-side fields
+TLS_OPTIONS = {"ca_file": ("--tls-ca-file", "tls_ca_file"),
+               "cert": ("--tls-cert", "tls_client_cert"),
+               "key": ("--tls-key", "tls_client_key")}
+
+
+def _scheme_host(address: str) -> tuple[str, str]:
+    """``tcp://[::1]:8786`` -> ("tcp", "::1"); no scheme means tcp, as for Dask."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if rest.startswith("["):
+        host = rest[1:].partition("]")[0]
+    else:
+        host = rest.rpartition(":")[0] if ":" in rest else rest
+    return scheme.lower(), host
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or a name) is this machine's loopback interface only."""
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        pass
+    try:
+        infos = socket.getaddrinfo(host, None)
+    except OSError:
+        return False  # unresolvable here: assume it is another machine
+    return bool(infos) and all(ipaddress.ip_address(i[4][0].split("%")[0]).is_loopback
+                               for i in infos)
+
+
+def insecure_scheduler_message(address: str) -> str | None:
+    """The warning for a plain-TCP scheduler on another host, or None."""
+    scheme, host = _scheme_host(address)
+    if scheme != "tcp" or is_loopback(host):
+        return None
+    return (f"the scheduler {address} is reached over plain TCP: the sweep's traffic (its "
+            "configurations, results and the code Dask runs) is unencrypted and "
+            "unauthenticated, so anyone on the network can read or alter it; use "
+            "tls://HOST:PORT with certificates (docs/sweeps.md, \"A secure cluster\"), an SSH "
+            "tunnel, or a private network")
+
+
+def scheduler_security(address: str, tls: dict[str, str | None] | None = None):
+    """Dask ``Security`` for ``address``: None for a non-TLS scheduler; for ``tls://``, the
+    certificate files in ``tls`` (keys of :data:`TLS_OPTIONS`), else Dask's configuration
+    ``distributed.comm.tls.ca-file`` / ``.client.cert`` / ``.client.key``."""
+    files = {k: v for k, v in (tls or {}).items() if v}
+    scheme, _ = _scheme_host(address)
+    if scheme != "tls":
+        if files:
+            opt = TLS_OPTIONS[next(iter(files))][0]
+            raise sp.SweepError(opt, files[next(iter(files))], "given with a tls:// scheduler",
+                                f"the scheduler is {address}")
+        return None
+    for k, path in files.items():
+        if not Path(path).is_file():
+            raise sp.SweepError(TLS_OPTIONS[k][0], path, "an existing certificate file (PEM)")
+    try:
+        from distributed.security import Security
+    except ImportError:
+        raise sp.SweepError("--scheduler", address, "usable: install dask[distributed] "
+                            "(pip install 'sheetfold[sweep]')") from None
+    if files:
+        sec = Security(require_encryption=True,
+                       **{TLS_OPTIONS[k][1]: v for k, v in files.items()})
+    else:
+        sec = Security(require_encryption=True)  # fields from Dask's config
+    if not (sec.tls_ca_file and sec.tls_client_cert):
+        raise sp.SweepError("--scheduler", address, "a TLS scheduler with its certificates given",
+                            "pass --tls-ca-file and --tls-cert (and --tls-key unless the key is "
+                            "in the certificate file), or set distributed.comm.tls.ca-file and "
+                            "distributed.comm.tls.client.cert/.key in Dask's configuration")
+    return sec
+
+
 class DaskExecutor:
     """Cases as tasks on a ``dask.distributed`` scheduler."""
 
     kind = "dask"
 
     def __init__(self, address: str, out: Path, spec: sp.SweepSpec, timeout: float | None,
-                 connect_timeout: float = 30.0):
+                 connect_timeout: float = 30.0, security=None):
         try:
             from distributed import Client
         except ImportError:
             raise sp.SweepError("--scheduler", address, "usable: install dask[distributed] "
                                 "(pip install 'sheetfold[sweep]')") from None
         self.out, self.spec, self.timeout = Path(out), spec, timeout
+        msg = insecure_scheduler_message(address)
+        if msg:
+            warnings.warn(msg, InsecureSchedulerWarning, stacklevel=2)
         try:
-            self.client = Client(address, timeout=connect_timeout, set_as_default=False)
+            self.client = Client(address, timeout=connect_timeout, set_as_default=False,
+                                 security=security)
         except (OSError, TimeoutError) as e:
             raise sp.SweepError("--scheduler", address, "a reachable Dask scheduler",
                                 f"{type(e).__name__}: {e}") from None
@@ -618,10 +707,16 @@ class _Progress:
             self.bar.close()
 
 
-def make_executor(spec: sp.SweepSpec, out: Path, scheduler: str | None, workers: int | None):
+def _address(spec: sp.SweepSpec, scheduler: str | None) -> str | None:
     address = scheduler if scheduler is not None else spec.scheduler
-    if address and address != "local":
-        return DaskExecutor(address, out, spec, spec.case_timeout)
+    return address if address and address != "local" else None
+
+
+def make_executor(spec: sp.SweepSpec, out: Path, scheduler: str | None, workers: int | None,
+                  security=None):
+    address = _address(spec, scheduler)
+    if address:
+        return DaskExecutor(address, out, spec, spec.case_timeout, security=security)
     n = workers or spec.workers or sp.default_workers()
     return LocalExecutor(out, n, spec.case_timeout)
 
@@ -632,13 +727,22 @@ def plan(spec: sp.SweepSpec):
 
 def run_sweep(spec: sp.SweepSpec, out: str | Path, *, scheduler: str | None = None,
               workers: int | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool = True, executor=None) -> SweepReport:
+              progress: bool = True, executor=None,
+              tls: dict[str, str | None] | None = None) -> SweepReport:
     """Run (or resume) a sweep into ``out``; returns the report after writing the tables.
 
     ``out`` holding a different sweep (see :func:`check_out`) is refused unless ``force``,
-    which replaces it.
+    which replaces it.  ``tls``: certificate files for a ``tls://`` scheduler (see
+    :func:`scheduler_security`).
     """
     out = Path(out)
+    address = _address(spec, scheduler) if executor is None else None
+    # TLS settings are checked before anything is written
+    security = scheduler_security(address, tls) if address else None
+    if tls and any(tls.values()) and not address:
+        raise sp.SweepError(TLS_OPTIONS[next(k for k, v in tls.items() if v)][0],
+                            next(v for v in tls.values() if v), "given with a tls:// scheduler",
+                            "the sweep runs on the local pool")
     if out.exists() and not out.is_dir():
         raise sp.SweepError("--out", str(out), "a folder (this is a file)")
     # checked before anything is written into the folder (a refused one is left as it was)
@@ -653,7 +757,8 @@ def run_sweep(spec: sp.SweepSpec, out: str | Path, *, scheduler: str | None = No
         if replace:
             _clear(out)
         return _run(spec, out, scheduler=scheduler, workers=workers, force=force,
-                    retry_failed=retry_failed, progress=progress, executor=executor)
+                    retry_failed=retry_failed, progress=progress, executor=executor,
+                    security=security)
 
 
 def check_out(spec: sp.SweepSpec, out: Path, force: bool) -> bool:
@@ -720,10 +825,10 @@ def _lock(out: Path):
 
 
 def _run(spec: sp.SweepSpec, out: Path, *, scheduler, workers, force, retry_failed, progress,
-         executor) -> SweepReport:
+         executor, security=None) -> SweepReport:
     results.write_sweep_json(out, spec)
     planner = plan(spec)
-    ex = executor or make_executor(spec, out, scheduler, workers)
+    ex = executor or make_executor(spec, out, scheduler, workers, security)
     t0 = time.monotonic()
     queue: deque[Task] = deque(planner.initial())
     delivered: list[tuple[Task, dict[str, Any]]] = []
