@@ -225,6 +225,19 @@ def test_out_holding_a_different_sweep_is_refused(tmp_path, capsys):
     assert json.loads((out / "sweep.json").read_text())["sweep_file"] == str(b)
 
 
+def test_the_api_without_guard_shares_a_folder_as_a_case_cache(tmp_path):
+    # sheetfold reproduce runs several sweeps over one case cache: run_sweep itself (without
+    # guard_out, which the command line sets) rewrites the tables and keeps every case
+    out = tmp_path / "out"
+    a = sp.load(sweep_file(tmp_path, '[grid]\n"feed.froude" = [4.0]'))
+    assert engine.run_sweep(a, out, progress=False).ok
+    (done,) = out.glob("cases/*/case.json")
+    b = sp.load(sweep_file(tmp_path, '[grid]\n"feed.froude" = [4.0, 3.0]'))
+    rep = engine.run_sweep(b, out, progress=False)
+    assert rep.ok and rep.skipped == 1 and rep.ran == 1
+    assert done.exists()
+
+
 def test_out_that_is_a_file_or_a_run_is_refused(tmp_path, capsys):
     f = sweep_file(tmp_path, '[grid]\n"feed.froude" = [4.0]')
     path = tmp_path / "taken"

@@ -114,7 +114,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                force=args.force, retry_failed=args.retry_failed,
                                progress=not args.quiet,
                                tls={"ca_file": args.tls_ca_file, "cert": args.tls_cert,
-                                    "key": args.tls_key})
+                                    "key": args.tls_key}, guard_out=True)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)

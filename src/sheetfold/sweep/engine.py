@@ -728,12 +728,15 @@ def plan(spec: sp.SweepSpec):
 def run_sweep(spec: sp.SweepSpec, out: str | Path, *, scheduler: str | None = None,
               workers: int | None = None, force: bool = False, retry_failed: bool = False,
               progress: bool = True, executor=None,
-              tls: dict[str, str | None] | None = None) -> SweepReport:
+              tls: dict[str, str | None] | None = None, guard_out: bool = False
+              ) -> SweepReport:
     """Run (or resume) a sweep into ``out``; returns the report after writing the tables.
 
-    ``out`` holding a different sweep (see :func:`check_out`) is refused unless ``force``,
-    which replaces it.  ``tls``: certificate files for a ``tls://`` scheduler (see
-    :func:`scheduler_security`).
+    With ``guard_out`` (``sheetfold sweep``), ``out`` holding a different sweep (see
+    :func:`check_out`) is refused unless ``force``, which replaces it.  Without it (the
+    studies of ``sheetfold reproduce``, whose sweeps share one case cache) a different sweep
+    only rewrites the tables; the finished cases are kept either way.  ``tls``: certificate
+    files for a ``tls://`` scheduler (see :func:`scheduler_security`).
     """
     out = Path(out)
     address = _address(spec, scheduler) if executor is None else None
@@ -746,7 +749,7 @@ def run_sweep(spec: sp.SweepSpec, out: str | Path, *, scheduler: str | None = No
     if out.exists() and not out.is_dir():
         raise sp.SweepError("--out", str(out), "a folder (this is a file)")
     # checked before anything is written into the folder (a refused one is left as it was)
-    replace = out.is_dir() and check_out(spec, out, force)
+    replace = guard_out and out.is_dir() and check_out(spec, out, force)
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / cases.CASES).mkdir(exist_ok=True)
@@ -794,6 +797,8 @@ def _clear(out: Path) -> None:
     for name in (results.CASES_CSV, results.CASES_PARQUET, results.BISECT_CSV, results.DATASET,
                  results.SWEEP_JSON, "report.txt"):
         (out / name).unlink(missing_ok=True)
+    if (out / cases.CASES).is_symlink():
+        return  # a case cache shared with other sweeps: not this folder's to empty
     for folder in (out / cases.CASES).iterdir():
         cases.wipe(folder)
 
