@@ -9,6 +9,7 @@ exactly one of them; giving both is an error.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import fields
 from pathlib import Path
@@ -98,9 +99,9 @@ def from_dict(data: dict[str, Any]) -> Problem:
     numerics = dict(data.get("numerics", {}))
     option_names = {f.name for f in fields(Options)}
     options = Options(**{k: numerics.pop(k) for k in list(numerics) if k in option_names})
-    return Problem(sheet=Sheet(**data.get("sheet", {})), feed=Feed(**data.get("feed", {})),
-                   numerics=Numerics(options=options, **numerics), run=Run(**data.get("run", {})),
-                   air=Air(**data.get("air", {})))
+    return _checked(sheet=Sheet(**data.get("sheet", {})), feed=Feed(**data.get("feed", {})),
+                    numerics=Numerics(options=options, **numerics),
+                    run=Run(**data.get("run", {})), air=Air(**data.get("air", {})))
 
 
 def to_dict(problem: Problem) -> dict[str, Any]:

@@ -208,7 +208,7 @@ class Feed:
 FREE_CHAIN_FEED = Feed(height=0.36, speed=0.94)
 
 
-#: Named options for every point the paper leaves open (see docs/model.md and NOTES.md).
+#: Named options for every point the paper leaves open (see docs/model.md and docs/paper-notes.md).
 #: Each maps to (choices, paper-literal value, default value).
 OPTION_CHOICES: dict[str, tuple[tuple[str, ...], str, str]] = {
     # Eq. 3-5 literally (lever a0(1+eps_i) resp. a0 for both arms) or the exact gradient of
@@ -343,10 +343,19 @@ class Numerics:
         height = feed.height
         if self.n_particles is not None:
             n = self.n_particles
+            if n > MAX_PARTICLES:
+                raise ParameterError("numerics.n_particles", n, f"<= {MAX_PARTICLES}")
         else:
-            a0 = self.spacing
+            key, value, a0 = "numerics.spacing", self.spacing, self.spacing
             if self.spacing_lc is not None:
+                key, value = "numerics.spacing_lc", self.spacing_lc
                 a0 = self.spacing_lc * sheet.gravitobending_length
+            # checked before int(): H / a0 can be inf, and a huge chain would only fail
+            # later, allocating its arrays (found by the fuzz tests)
+            if not height / a0 <= MAX_PARTICLES:
+                raise ParameterError(key, value,
+                                     f"at most {MAX_PARTICLES} particles over the feed height",
+                                     f"feed.height / a0 = {height / a0:.3g}")
             n = max(MIN_PARTICLES, int(round(height / a0)) + 1)
         return dataclasses.replace(self, spacing=height / (n - 1), spacing_lc=None,
                                    n_particles=None)
@@ -478,6 +487,10 @@ def resolve(sheet: Sheet, feed: Feed, numerics: Numerics,
     sheet = sheet.resolved(feed)
     return sheet, feed, numerics.resolved(sheet, feed), run.resolved(sheet)
 
+
+#: The most particles a sheet may start with (the paper's case has 91); more is a typo (a
+#: spacing in the wrong unit), and would exhaust memory before the first step.
+MAX_PARTICLES = 1_000_000
 
 #: Sections added after the paper's four: written to config.json and the case ids only when
 #: they differ from their defaults (which are the paper's model), so earlier ids still hold.
