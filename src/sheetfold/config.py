@@ -104,6 +104,32 @@ def from_dict(data: dict[str, Any]) -> Problem:
                     run=Run(**data.get("run", {})), air=Air(**data.get("air", {})))
 
 
+#: the key behind each term of the stability limit (``Derived.dt_limiting_term``)
+_DT_TERM_KEYS = {"axial": "sheet.youngs_modulus", "bending": "sheet.youngs_modulus",
+                 "contact": "numerics.contact_stiffness_factor", "viscous": "sheet.viscosity"}
+
+
+def _checked(**parts: Any) -> Problem:
+    """Build the Problem, refusing values each valid alone whose combination leaves floating
+    point (found by the fuzz tests: a 1e-300 m feed height makes k_b/a0^3 divide by zero, a
+    1e20 Pa s viscosity an automatic dt of 0, which would never advance)."""
+    try:
+        problem = Problem(**parts)
+        dt, d = problem.dt, problem.derived
+    except (ZeroDivisionError, OverflowError) as e:
+        raise ParameterError("numerics.spacing", parts["numerics"].spacing,
+                             "a particle spacing for which the "
+                             "chain's stiffnesses are finite numbers",
+                             f"it follows from feed.height and the spacing keys; {e}") from None
+    if not (math.isfinite(dt) and dt > 0):
+        key = _DT_TERM_KEYS.get(d.dt_limiting_term, "numerics.dt")
+        section, name = key.split(".")
+        value = getattr(getattr(problem, section), name, None)
+        raise ParameterError(key, value, "a value for which the time step is a number > 0",
+                             f"the {d.dt_limiting_term} stability limit gives dt = {dt!r} s")
+    return problem
+
+
 def to_dict(problem: Problem) -> dict[str, Any]:
     """The problem as SI TOML keys; ``from_dict(to_dict(p)) == p``."""
     d = problem.as_dict()
