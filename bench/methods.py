@@ -59,7 +59,7 @@ def run_case(case: str, method: str, cases=CASES, out: Path | None = None) -> di
     """One case with one method: cost, fold metrics, energy closure.
 
     Folds as the paper studies count them (``fold_definition = "alternating"``,
-    :func:`sheetfold.studies.reproduce.refold`): a loop that touches down, lifts off and
+    :func:`sheetfold.studies.cases.refold`): a loop that touches down, lifts off and
     lands again on the same side is one fold, not two (the touchdown count is kept too).
     """
     with tempfile.TemporaryDirectory() as tmp:
@@ -70,7 +70,7 @@ def _run_case(case: str, method: str, cases, folder: Path) -> dict:
     from sheetfold import config, simulate
     from sheetfold.analysis.folds import summarise_run
     from sheetfold.integrators import METHODS
-    from sheetfold.studies.reproduce import refold
+    from sheetfold.studies.cases import refold
 
     toml, overrides = cases[case]
     problem = config.load(ROOT / "examples" / toml, [*overrides, f'numerics.method="{method}"'])

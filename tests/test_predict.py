@@ -15,7 +15,8 @@ import pytest
 from sheetfold import cli, config, simulate
 from sheetfold.analysis.folds import summarise_run
 from sheetfold.studies import predict as pr
-from sheetfold.studies import reproduce as rp
+from sheetfold.studies.cases import refold
+from sheetfold.studies.speed_sweep import speed_base, speed_case
 from sheetfold.sweep.spec import assign_keys
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -121,13 +122,13 @@ def test_between_speeds_interpolates_the_curves(tmp_path, capsys):
 
 def _fresh(settings: dict, froude: float, mu: float, folder: Path) -> dict:
     """A new simulation at (Fr, mu) with a study's per-speed numerics and fold definition."""
-    run = assign_keys(rp._speed_base(settings), {"sheet.viscosity_ratio": mu,
-                                                 **rp.speed_case(settings, froude)})
+    run = assign_keys(speed_base(settings), {"sheet.viscosity_ratio": mu,
+                                              **speed_case(settings, froude)})
     out = folder / f"fr{froude}-mu{mu}"
     res = simulate(config.from_dict(run), out, analyse=summarise_run)
     if settings.get("fold_definition", "alternating") == "touchdown":
         return res.summary["steady"]
-    return rp.refold(out, settings["steady_folds"])[1]
+    return refold(out, settings["steady_folds"])[1]
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,12 @@ import pytest
 from sheetfold import cli
 from sheetfold.analysis.folds import fold_geometry
 from sheetfold.studies import fits, paper, reproduce as rp
+from sheetfold.studies.cases import Case
+from sheetfold.studies.common import STUDY_METHOD, resolve_method, sim_base
+from sheetfold.studies.geometry import fit_geometry
+from sheetfold.studies.phase import phase_brackets
+from sheetfold.studies.registry import STUDIES
+from sheetfold.studies.study import Context, resolve_settings
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -77,7 +83,7 @@ def _synthetic_folds(lfc=4.65, m=0.23, n=0.05, p=0.46, q=-0.15, a=1.06):
 
 def test_fit_geometry_recovers_m_n_p_q_and_critical_length():
     pts, plateau = _synthetic_folds()
-    g = rp.fit_geometry(pts, pts)
+    g = fit_geometry(pts, pts)
     assert g["m"] == pytest.approx(0.23, abs=1e-12)
     assert g["n"] == pytest.approx(0.05, abs=1e-12)
     assert g["p"] == pytest.approx(0.46, abs=1e-12)
@@ -167,12 +173,12 @@ def test_fold_measures_on_a_synthetic_point_fold():
 
 # ----------------------------------------------------------------------------- bisection
 
-class _FakeContext(rp.Context):
+class _FakeContext(Context):
     """Runs no simulation: a case is point contact iff Fr > vc(mu)."""
 
     def __init__(self, vc, **kw):
-        study = rp.STUDIES["phase-diagram"]
-        super().__init__(study, rp.resolve_settings(study, "full", kw.pop("overrides", [])),
+        study = STUDIES["phase-diagram"]
+        super().__init__(study, resolve_settings(study, "full", kw.pop("overrides", [])),
                          Path("/nonexistent"), Path("/nonexistent"), progress=False, **kw)
         self.vc = vc
         self.ran = []
@@ -182,7 +188,7 @@ class _FakeContext(rp.Context):
         for a in assigns:
             fr, mu = a["feed.froude"], a["sheet.viscosity_ratio"]
             self.ran.append((mu, fr))
-            c = rp.Case({"id": f"{mu}-{fr}", "status": "completed"}, Path("/nonexistent"), a)
+            c = Case({"id": f"{mu}-{fr}", "status": "completed"}, Path("/nonexistent"), a)
             c.__dict__["summary"] = {"steady": {"morphology": "point" if fr > self.vc(mu)
                                                 else "line", "fold_length_lc": 1.0}}
             out.append(c)
@@ -194,7 +200,7 @@ def test_bisection_brackets_a_synthetic_transition():
     ctx = _FakeContext(vc, overrides=[(None, "seed_from_speed_sweep", False),
                                       (None, "viscosity_ratios", [0.0, 2.0]),
                                       (None, "rtol", 0.02), (None, "max_rounds", 20)])
-    groups = rp.phase_brackets(ctx)
+    groups = phase_brackets(ctx)
     for mu, g in groups.items():
         assert g["status"] == "converged"
         assert g["lo"] < vc(mu) <= g["hi"]
@@ -207,21 +213,21 @@ def test_bisection_brackets_a_synthetic_transition():
 def test_bisection_reports_no_transition():
     ctx = _FakeContext(lambda mu: 100.0, overrides=[(None, "seed_from_speed_sweep", False),
                                                     (None, "viscosity_ratios", [1.0])])
-    g = rp.phase_brackets(ctx)[1.0]
+    g = phase_brackets(ctx)[1.0]
     assert g["status"] == "no_transition" and "line at both" in g["message"]
 
 
 # ----------------------------------------------------------------------------- settings
 
 def test_settings_presets_and_overrides():
-    st = rp.STUDIES["dynamic"]
-    s = rp.resolve_settings(st, "full", [])
+    st = STUDIES["dynamic"]
+    s = resolve_settings(st, "full", [])
     assert s == st.defaults
-    q = rp.resolve_settings(st, "quick", [(None, "froude", 0.9), ("speed-sweep", "froudes", [1])])
+    q = resolve_settings(st, "quick", [(None, "froude", 0.9), ("speed-sweep", "froudes", [1])])
     assert q["froude"] == 0.9 and q["spacing_lc"] == st.quick["spacing_lc"]
     with pytest.raises(Exception, match="a setting of dynamic"):
-        rp.resolve_settings(st, "full", [("dynamic", "nope", 1)])
-    assert rp._parse_set(["speed-sweep.froudes=[0.5, 1.0]", "method=\"fast\""]) == [
+        resolve_settings(st, "full", [("dynamic", "nope", 1)])
+    assert rp.parse_set(["speed-sweep.froudes=[0.5, 1.0]", "method=\"fast\""]) == [
         ("speed-sweep", "froudes", [0.5, 1.0]), (None, "method", "fast")]
 
 
@@ -229,11 +235,11 @@ def test_method_resolution():
     from sheetfold.integrators import METHODS
 
     # the studies' integrator, not whatever "fast" names: the committed results stay valid
-    assert rp.resolve_method("auto") == rp.STUDY_METHOD == "implicit-verlet"
-    assert METHODS[rp.STUDY_METHOD].name == "implicit-verlet"
-    assert rp.resolve_method("reference") == "reference"
+    assert resolve_method("auto") == STUDY_METHOD == "implicit-verlet"
+    assert METHODS[STUDY_METHOD].name == "implicit-verlet"
+    assert resolve_method("reference") == "reference"
     with pytest.raises(Exception, match="method"):
-        rp.resolve_method("no-such-method")
+        resolve_method("no-such-method")
 
 
 def test_unknown_study_and_setting_exit_2(capsys):
@@ -243,7 +249,7 @@ def test_unknown_study_and_setting_exit_2(capsys):
 
 
 def test_estimate_matches_the_cost_model():
-    run = rp.sim_base({"froude": 0.5, "fed_length_lc": 10.0, "frames": 10,
+    run = sim_base({"froude": 0.5, "fed_length_lc": 10.0, "frames": 10,
                        "method": "reference"})
     est = rp.estimate_seconds(run, ns=10.0)
     from sheetfold import config
@@ -343,3 +349,45 @@ def test_table_markdown(quick_run, capsys):
     assert t.startswith("| study | quantity | paper | ours |")
     assert "p (Eq. 15, w_f slope)" in t and "(not run: `sheetfold reproduce validation`)" in t
     assert "| study | method | cases | a0 / l_c |" in t and "\n| total | |" in t
+
+
+def _finished(cache: Path) -> dict[str, int]:
+    """Finished case id -> mtime of its summary.json (rewritten if the case ran again)."""
+    from sheetfold.sweep.cases import is_finished, read_record
+
+    return {d.name: (d / "summary.json").stat().st_mtime_ns
+            for d in sorted((cache / "cases").glob("*")) if is_finished(read_record(d))}
+
+
+def test_killed_driver_restarted_recomputes_no_finished_case(tmp_path):
+    """Issue #15: ``reproduce`` killed (SIGKILL, no clean-up) once some cases are finished
+    and run again recomputes none of them and completes the rest."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    args = ["reproduce", "speed-sweep", "--preset", "quick", "--out", str(out), "--cache",
+            str(cache), "--quiet", "--no-figure", "--set", "speed-sweep.viscosity_ratios=[0.0]"]
+    main = "import sys; from sheetfold.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", main, *args],
+                            start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        while not _finished(cache) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    before = _finished(cache)
+    assert before, "no case finished before the kill"
+    assert cli.main(args) == 0
+    ri = json.loads((out / "speed-sweep.json").read_text())["run_info"]
+    after = _finished(cache)
+    assert ri["cases"] == len(after) == 4
+    assert {k: after[k] for k in before} == before  # the finished ones were not run again
+    assert ri["cases_skipped"] == len(before) and ri["cases_ran"] == 4 - len(before)

@@ -40,17 +40,26 @@ def feed_speed_ramp_time(problem: Problem) -> float:
     return 2.0 * opts.ramp_length_lc * problem.derived.gravitobending_length / problem.feed.speed
 
 
+def fed_length_at(problem: Problem, t: float) -> float:
+    """Sheet fed by time ``t``: ``V0 (t/2 - T sin(pi t/T)/(2 pi))`` during the sin^2 rise of
+    the feed speed (duration T, :func:`feed_speed_ramp_time`), ``V0 (t - T/2)`` after it."""
+    v0 = problem.feed.speed
+    ramp = feed_speed_ramp_time(problem)
+    if ramp == 0 or t >= ramp:
+        return v0 * (t - ramp / 2) if ramp else v0 * t
+    return v0 * (t / 2 - ramp * math.sin(math.pi * t / ramp) / (2 * math.pi))
+
+
 def duration_for_fed_length(problem: Problem, fed_length: float) -> float:
     """Simulated time needed to feed ``fed_length`` (accounts for the start-up ramp)."""
     ramp = feed_speed_ramp_time(problem)
     ramp_fed = 0.5 * problem.feed.speed * ramp
     if fed_length <= ramp_fed:
-        # invert V0 (t/2 - T sin(pi t/T)/(2 pi)) = fed numerically
+        # invert fed_length_at numerically
         lo, hi = 0.0, ramp
         for _ in range(80):
             mid = 0.5 * (lo + hi)
-            fed = problem.feed.speed * (mid / 2 - ramp * math.sin(math.pi * mid / ramp) / (2 * math.pi))
-            lo, hi = (mid, hi) if fed < fed_length else (lo, mid)
+            lo, hi = (mid, hi) if fed_length_at(problem, mid) < fed_length else (lo, mid)
         return hi
     return ramp + (fed_length - ramp_fed) / problem.feed.speed
 

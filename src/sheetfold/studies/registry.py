@@ -1,0 +1,14 @@
+"""The studies, by name, in the order ``sheetfold reproduce --all`` runs them (and the tables
+list them): each study module's ``STUDY``.  A new study is a module with a ``STUDY`` and a
+line here (docs/studies.md)."""
+
+from __future__ import annotations
+
+from . import convergence, dynamic, geometry, phase, quasistatic, speed_sweep, validation
+from .study import Study
+
+STUDIES: dict[str, Study] = {m.STUDY.name: m.STUDY for m in (
+    validation, quasistatic, dynamic, speed_sweep,
+    phase,  # before geometry, which reads its cases
+    geometry, convergence)}
+ORDER = list(STUDIES)

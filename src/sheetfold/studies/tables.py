@@ -1,0 +1,184 @@
+"""The markdown tables of REPRODUCTION.md, made from the study JSONs alone
+(``sheetfold reproduce --table``): paper vs ours, the numerics and compute time of every
+study, the quasistatic study's definitions and variants, and the convergence study."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from .common import DEFAULT_OUT, rel
+from .registry import ORDER
+
+
+def comparison_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The markdown table of every ``folder/*.json`` comparison (REPRODUCTION.md)."""
+    lines = ["| study | quantity | paper | ours | difference | target | result | note |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def f(v):
+        if v is None:
+            return "-"
+        if isinstance(v, bool):
+            return str(v)
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+
+    for name in ORDER:
+        path = Path(folder) / f"{name}.json"
+        if not path.exists():
+            lines.append(f"| {name} | (not run: `sheetfold reproduce {name}`) | | | | | | |")
+            continue
+        doc = json.loads(path.read_text())
+        tag = "" if doc.get("preset") == "full" else f" ({doc.get('preset')} preset)"
+        for r in doc.get("comparison", []):
+            d = r.get("relative_difference")
+            diff = (f"{100 * d:+.2f} %" if d is not None else f(r.get("difference")))
+            res = {True: "PASS", False: "FAIL", None: ""}[r.get("pass")]
+            cells = [f"{name}{tag}", r["quantity"], f(r["paper"]), f(r["ours"]), diff,
+                     r.get("target", ""), res, r.get("note", "")]
+            lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _case_numerics(doc: Any) -> list[dict[str, Any]]:
+    """Every case record (method, spacing_lc, dt, ...) anywhere in a study JSON."""
+    found = []
+    if isinstance(doc, dict):
+        if {"method", "spacing_lc", "dt", "id"} <= set(doc):
+            found.append(doc)
+        else:
+            for v in doc.values():
+                found += _case_numerics(v)
+    elif isinstance(doc, list):
+        for v in doc:
+            found += _case_numerics(v)
+    return found
+
+
+def numerics_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """Per study and method: the cases the study ran itself, their particle spacings a0, time
+    steps dt and contact stiffnesses, and the sum of their simulation wall times
+    (``run_info.case_wall_seconds_by_method``: the compute time from scratch); the
+    validation runs its own chains (its time: the study's wall time)."""
+    lines = ["| study | method | cases | a0 / l_c | dt (s) | k_c / k_a | case wall time |",
+             "|---|---|---|---|---|---|---|"]
+    total, n_total = 0.0, 0
+    for name in ORDER:
+        path = Path(folder) / f"{name}.json"
+        if not path.exists():
+            continue
+        doc = json.loads(path.read_text())
+        ri = doc.get("run_info", {})
+        recs = list({r["id"]: r for r in _case_numerics(doc)}.values())
+        by = ri.get("case_wall_seconds_by_method")
+        if name == "validation":
+            total += ri.get("wall_seconds", 0.0)
+            lines.append(f"| {name} | (own chains, rerun every time) | - | - | - | - | "
+                         f"{ri.get('wall_seconds', 0):.0f} s |")
+            continue
+        if by is None:  # a JSON from before run_info had the case times
+            by = {m: {"cases": None, "wall_seconds": None} for m in
+                  sorted({r["method"] for r in recs})}
+        if not by:
+            src = ", ".join(doc.get("settings", {}).get("sources", [])) or "other studies"
+            lines.append(f"| {name} | (none: reads the cases of {src}) | 0 | - | - | - | - |")
+            continue
+        for m, e in by.items():
+            rs = [r for r in recs if r["method"] == m]
+            a0 = sorted({round(r["spacing_lc"], 4) for r in rs if r.get("spacing_lc")})
+            dts = [r["dt"] for r in rs if r.get("dt")]
+            kc = sorted({r.get("contact_stiffness_factor") for r in rs
+                         if r.get("contact_stiffness_factor") is not None})
+            a0s = (", ".join(f"{v:g}" for v in a0) if len(a0) <= 4 else
+                   f"{a0[0]:g} - {a0[-1]:g}") if a0 else "-"
+            dt = (f"{min(dts):.3g}" if max(dts) == min(dts) else
+                  f"{min(dts):.3g} - {max(dts):.3g}") if dts else "-"
+            w = e.get("wall_seconds")
+            if w is not None:
+                total += w
+                n_total += e["cases"]
+            lines.append(f"| {name} | {m} | {'-' if e['cases'] is None else e['cases']} | {a0s} | "
+                         f"{dt} | {', '.join(f'{v:g}' for v in kc) or '-'} | "
+                         f"{'-' if w is None else _duration(w)} |")
+    lines.append(f"| total | | {n_total} | | | | {_duration(total)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds:.0f} s ({seconds / 60:.1f} min)"
+    return f"{seconds:.0f} s ({seconds / 3600:.2f} h)"
+
+
+def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The quasistatic study: w_f, h_f slopes by definition, and every variant's first fold."""
+    path = Path(folder) / "quasistatic.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+    pp, fi = doc["paper"], doc["fits"]
+    lines = ["| quantity (slope against l_c) | curve 6 | curve 5 | curve 6 vs paper | "
+             "curve 6 vs MK |", "|---|---|---|---|---|"]
+    for key in ("width_centre_lc", "width_feed_lc", "width_loop_lc", "span_lc", "height_lc"):
+        ref = ("fold_height_lc", "mk_fold_height_lc") if key == "height_lc" else \
+            ("fold_width_lc", "mk_fold_width_lc")
+        c6, c5 = (fi[f"{w}.{key}"]["proportional"] for w in ("curve6", "curve5"))
+        lines.append(f"| {key} | {c6['slope']:.4g} +- {c6['slope_se']:.1g} | {c5['slope']:.4g} | "
+                     f"{100 * rel(c6['slope'], pp[ref[0]]):+.1f} % | "
+                     f"{100 * rel(c6['slope'], pp[ref[1]]):+.1f} % |")
+    lines += ["", "| variant (E = 300 MPa) | method | dt (s) | w_f centre | loop width | h_f | "
+              "closing footprint x | fed at closing | l_f |", "|---" * 9 + "|"]
+    for name, v in doc.get("variants", {}).items():
+        head = f"| {name} | {v.get('method')} | {v.get('dt') or 0:.3g} |"
+        if not v.get("closed"):
+            why = (f"{v.get('status')} at {v.get('fed_length_lc') or 0:.2f} l_c fed"
+                   if v.get("status") != "completed" else
+                   f"no closed fold in {v.get('fed_length_lc') or 0:.1f} l_c "
+                   f"(widest spread {v.get('spread_max_lc') or 0:.2f})")
+            lines.append(f"{head} {why} | | | | | |")
+            continue
+        c6 = v["curve6"]
+        lines.append(f"{head} {c6['width_centre_lc']:.3f} | {c6['width_loop_lc']:.3f} | "
+                     f"{c6['height_lc']:.4f} | {v['footprints_lc'][1]:+.2f} | "
+                     f"{v['fed_at_close_lc']:.2f} | {v['fold_length_lc']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def convergence_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The convergence study: means +- standard errors over the same folds, and the relative
+    change of each variant (in standard errors of the difference)."""
+    path = Path(folder) / "convergence.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+    var = ("base", "a0/2", "dt/2")
+    lines = ["| case | quantity | base | a0/2 | change | dt/2 | change |",
+             "|---|---|---|---|---|---|---|"]
+    for name, c in doc.get("cases", {}).items():
+        v, ch, nu = c["values"], c["changes"], c["numerics"]
+        lines.append(f"| {name} | a0 / l_c; dt (s) | " + " | | ".join(
+            f"{nu[k]['spacing_lc']:g}; {nu[k]['dt']:.3g}" for k in var) + " | |")
+        lines.append(f"| {name} | folds averaged | " + " | | ".join(
+            str(v[k]["n"]) for k in var) + " | |")
+        for q, label in (("fold_length", "l_f / l_c"), ("fold_width", "w_f / l_c"),
+                         ("fold_height", "h_f / l_c")):
+            cells = []
+            for k in var:
+                cells.append(f"{v[k][q + '_lc']:.4g} +- {v[k][q + '_se_lc']:.2g}")
+                if k != "base":
+                    d, z = ch[k][q + "_lc"], ch[k]["in_standard_errors"][q + "_lc"]
+                    cells.append("-" if d is None else f"{100 * d:+.2f} % ({z:+.1f} SE)")
+            lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def all_tables(folder: Path | str = DEFAULT_OUT) -> str:
+    """Every table, each followed by a blank line (those of studies not run left out)."""
+    tables = (comparison_table(folder), numerics_table(folder), quasistatic_table(folder),
+              convergence_table(folder))
+    return "".join(t + "\n" for t in tables if t)
