@@ -104,6 +104,43 @@ def _between(table: list[tuple[float, Any]], mu: float) -> list[tuple[float, Any
     return [(m0, v0, 1.0 - w), (m1, v1, w)]
 
 
+def _fold_length(fr: float, mu: float, phi: float, fr_inertial: float,
+                 curves: list, froude_range: tuple[float | None, float | None],
+                 warnings: list[str]) -> tuple[float, str]:
+    """l_f / l_c and where it comes from: Eq. 13 in the inertial regime, else the simulated
+    l_f(V0) curves (a warning appended where Fr is outside the simulated speeds)."""
+    fr_lo, fr_hi = froude_range
+    if fr >= fr_inertial:
+        if fr_hi is not None and fr > fr_hi * (1 + 1e-9):
+            warnings.append(f"Fr = {fr:.4g} is above the fastest simulated speed ({fr_hi:g}): "
+                            "Eq. 13 extrapolated")
+        return phi / fr, "Eq. 13 (inertial law) with phi(mu) interpolated over mu/mu_*"
+    vals = []
+    for m, pts, w in _between(curves, mu):
+        v = _curve_value(pts, fr)
+        if v is None:
+            lo = min(p[0] for p in pts)
+            if fr < lo:
+                v = min(pts)[1]
+            else:
+                v = phi / fr
+        vals.append((v, w))
+    lf = float(math.exp(sum(w * math.log(v) for v, w in vals)))
+    source = "simulated l_f(V0) curves, interpolated (log-log along Fr, linear over mu/mu_*)"
+    if fr_lo is not None and fr < fr_lo * (1 - 1e-9):
+        warnings.append(f"Fr = {fr:.4g} is below the slowest simulated speed ({fr_lo:g}): "
+                        "l_f held at the gravitational-regime value of the slowest run")
+        source = "gravitational plateau: the slowest simulated run"
+    return lf, source
+
+
+def _simulated_critical_froude(phase: dict[str, Any] | None, mu: float) -> float | None:
+    """V_c / sqrt(gH) of the phase diagram's bisections, interpolated over mu/mu_*."""
+    tab = [(r["viscosity_ratio"], r["critical_froude_sim"]) for r in (phase or {}).get("rows", [])
+           if r.get("critical_froude_sim")]
+    return sum(w * v for _, v, w in _between(tab, mu)) if tab else None
+
+
 def predict(problem, fitted: dict[str, Any]) -> dict[str, Any]:
     """The prediction for a resolved :class:`~sheetfold.params.Problem` from ``load_fits``."""
     t0 = time.perf_counter()
@@ -136,30 +173,7 @@ def predict(problem, fitted: dict[str, Any]) -> dict[str, Any]:
     phi, phi_inside = fits.interp_phi(mu, [(m, r["phi"]) for m, r in phis])
     # the start of the inertial regime: interpolated between viscosities
     fr_inertial = sum(w * r["froude_min"] for _, r, w in _between(phis, mu))
-    lf_law = phi / fr
-    source = None
-    if fr >= fr_inertial:
-        lf, source = lf_law, "Eq. 13 (inertial law) with phi(mu) interpolated over mu/mu_*"
-        if fr_hi is not None and fr > fr_hi * (1 + 1e-9):
-            warnings.append(f"Fr = {fr:.4g} is above the fastest simulated speed ({fr_hi:g}): "
-                            "Eq. 13 extrapolated")
-    else:
-        vals = []
-        for m, pts, w in _between(curves, mu):
-            v = _curve_value(pts, fr)
-            if v is None:
-                lo = min(p[0] for p in pts)
-                if fr < lo:
-                    v = min(pts)[1]
-                else:
-                    v = phi / fr
-            vals.append((v, w))
-        lf = float(math.exp(sum(w * math.log(v) for v, w in vals)))
-        source = "simulated l_f(V0) curves, interpolated (log-log along Fr, linear over mu/mu_*)"
-        if fr_lo is not None and fr < fr_lo * (1 - 1e-9):
-            warnings.append(f"Fr = {fr:.4g} is below the slowest simulated speed ({fr_lo:g}): "
-                            "l_f held at the gravitational-regime value of the slowest run")
-            source = "gravitational plateau: the slowest simulated run"
+    lf, source = _fold_length(fr, mu, phi, fr_inertial, curves, (fr_lo, fr_hi), warnings)
     inertia = fits.inertia_ratio(fr, lf, h_lc)
     if inertia >= ratio_thr:
         regime = "inertial"
@@ -189,17 +203,13 @@ def predict(problem, fitted: dict[str, Any]) -> dict[str, Any]:
                     "morphology": f"point if l_f < l_fc = {lfc:.3g} l_c"},
         "validity": validity, "inertial_from_froude": fr_inertial, "warnings": warnings,
     }
-    pd = fitted.get("phase-diagram")
-    if pd:
-        tab = [(r["viscosity_ratio"], r["critical_froude_sim"]) for r in pd.get("rows", [])
-               if r.get("critical_froude_sim")]
-        if tab:
-            vc = sum(w * v for _, v, w in _between(tab, mu))
-            out["critical_froude_sim"] = vc
-            sim_morph = "point" if fr > vc else "line"
-            if sim_morph != morphology:
-                warnings.append(f"the simulated phase boundary (V_c/sqrt(gH) = {vc:.3g}) gives "
-                                f"{sim_morph} contact: near the transition")
+    vc = _simulated_critical_froude(fitted.get("phase-diagram"), mu)
+    if vc is not None:
+        out["critical_froude_sim"] = vc
+        sim_morph = "point" if fr > vc else "line"
+        if sim_morph != morphology:
+            warnings.append(f"the simulated phase boundary (V_c/sqrt(gH) = {vc:.3g}) gives "
+                            f"{sim_morph} contact: near the transition")
     qs = fitted.get("quasistatic")
     if qs and regime == "gravitational" and qs.get("fold_width_lc"):
         out["quasistatic_first_fold"] = {"fold_width_lc": qs["fold_width_lc"],
