@@ -2,8 +2,12 @@
 default, at the paper-literal value one at a time, and all paper-literal together.
 
     sheetfold options-study [--fed-length-lc 40] [--out docs/options] [--jobs 2]
+                            [--cache runs/options-study]
 
-Writes ``OUT/options.json`` and ``OUT/options.md`` (the table in docs/model.md).  Measured
+Writes ``OUT/options.json`` and ``OUT/options.md`` (the table in docs/model.md).  The variants
+run as cases of the sweep engine (``sheetfold.sweep``) in ``CACHE/`` (``--jobs`` case
+processes): a variant finished once is not run again, an interrupted study resumes, and
+the measures below are taken from each case's trajectory and final checkpoint.  Measured
 per variant (definitions in docs/model.md):
 
 * ``max_bending_angle_deg``: the 30-degree rule;
@@ -21,15 +25,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
+import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import config
 from ..params import OPTION_CHOICES
 
+if TYPE_CHECKING:
+    from ..sweep.spec import SweepSpec
+
 ROOT_EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "dynamic.toml"
+DEFAULT_CACHE = "runs/options-study"
+FRAMES = 200
 
 
 def variants() -> dict[str, list[str]]:
@@ -47,7 +57,10 @@ def variants() -> dict[str, list[str]]:
     return out
 
 
-def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -> dict[str, Any]:
+def measure(problem, summary: dict[str, Any], flags: np.ndarray, frames_pos: list[np.ndarray],
+            kicks: list[float]) -> dict[str, Any]:
+    """The measures of one variant from its final state's ``flags``, the positions of every
+    frame after the initial one, and each frame's lateral speed below the feed."""
     l_c = problem.derived.gravitobending_length
     tol = 0.005 * l_c
     from .. import state as st
@@ -56,7 +69,6 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     mid = frames_pos[len(frames_pos) // 2]
     # "behind the active fold": more than 10 l_c of sheet (one fold and more) below the
     # highest landed particle at mid-run, so nothing but creep or bouncing can move it
-    flags = result.state.flags[: result.state.n]
     landed = np.flatnonzero((flags & st.LANDED) > 0)
     back = int(10 * l_c / problem.numerics.spacing)
     k = len(mid)
@@ -67,17 +79,17 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     # of the sheet lying on the ground behind the fold at mid-run, how much is off it at the end
     lying = np.flatnonzero(behind & (mid[:, 1] < tol))
     airborne = float((final[lying, 1] > tol).mean()) if len(lying) else float("nan")
-    e = result.summary["energy"]
+    e = summary["energy"]
     row = {
-        "max_bending_angle_deg": result.summary["stats"]["max_bending_angle_deg"],
+        "max_bending_angle_deg": summary["stats"]["max_bending_angle_deg"],
         "landed_drift_lc": drift,
         "airborne_landed_fraction": airborne,
         "feed_kick_v0": max(kicks) / problem.feed.speed if kicks else float("nan"),
         "budget_residual": e["residual"] / max(abs(e["input_total"]), 1e-300),
-        "touchdowns": result.summary["folds"]["touchdowns"],
-        "wall_seconds": result.summary["stats"]["wall_seconds"],
+        "touchdowns": summary["folds"]["touchdowns"],
+        "wall_seconds": summary["stats"]["wall_seconds"],
     }
-    steady = result.summary.get("steady")
+    steady = summary.get("steady")
     if steady:
         for key in ("fold_length_lc", "fold_width_lc", "fold_height_lc", "morphology", "n_folds",
                     "reached"):
@@ -85,28 +97,80 @@ def measure(problem, result, frames_pos: list[np.ndarray], kicks: list[float]) -
     return row
 
 
-def run_variant(args: tuple[str, list[str], float, list[str]]) -> tuple[str, dict[str, Any]]:
-    from .. import config
-    from ..cli import _analyser
-    from ..simulation import UnstableRunError, simulate
+def _assign(overrides: list[str]) -> dict[str, Any]:
+    """``section.key=value`` items as a sweep assignment (``{"section.key": value}``)."""
+    return {f"{sec}.{k}": v for sec, kv in config.apply_overrides({}, overrides).items()
+            for k, v in kv.items()}
 
-    name, overrides, fed, base = args
-    problem = config.load(ROOT_EXAMPLE, [*base, *overrides, f"run.fed_length_lc={fed}",
-                                         "run.frames=200"])
-    frames: list[np.ndarray] = []
-    kicks: list[float] = []
 
-    def on_frame(s):
-        n = s.n
-        frames.append(s.pos[:n].copy())
-        kicks.append(float(np.abs(s.vel[max(n - 12, 0): n - 2, 0]).max()))
+def sweep_spec(base: list[str], fed_length_lc: float, names: list[str]) -> "SweepSpec":
+    """The variants ``names`` as one zip of the sweep engine over the example's dynamic case.
 
-    try:
-        result = simulate(problem, on_frame=on_frame, analyse=_analyser())
-    except UnstableRunError as err:
-        return name, {"status": "unstable", "message": str(err)}
-    row = {"overrides": overrides, "status": result.status, **measure(problem, result, frames, kicks)}
-    return name, row
+    A zip needs one set of keys, so each variant gives every key any variant changes: its
+    own value, else the base's (the same resolved configuration, so the same case id and
+    run as the variant's overrides alone)."""
+    from ..sweep import spec as sp
+
+    data = tomllib.loads(ROOT_EXAMPLE.read_text())
+    run = config.apply_overrides(data, [*base, f"run.fed_length_lc={fed_length_lc}",
+                                        f"run.frames={FRAMES}"])
+    options = config.from_dict(run).numerics.options
+    own = {name: _assign(variants()[name]) for name in names}
+    keys = sorted({k for a in own.values() for k in a})
+    axes = tuple(sp.Axis(k, k.replace(".", "_"), tuple(
+        own[n].get(k, getattr(options, k.split(".", 1)[1])) for n in names)) for k in keys)
+    if not axes:  # the default alone: a zip needs an axis
+        axes = (sp.Axis("run.frames", "run_frames", (FRAMES,) * len(names)),)
+    return sp.SweepSpec(name="options-study", base=run, zips=[sp.ZipGroup("variant", axes)],
+                        text="sheetfold options-study")
+
+
+def _frames(folder: Path) -> tuple[list[np.ndarray], list[float]]:
+    """Every frame's positions after the initial one, and its largest lateral speed of the
+    10 free particles below the feed."""
+    from ..io import Trajectory
+
+    traj = Trajectory(folder)
+    frames, kicks = [], []
+    for k, (_, pos) in enumerate(traj.frames()):
+        if k == 0:
+            continue  # the start, before any step
+        n = len(pos)
+        frames.append(pos)
+        kicks.append(float(np.abs(traj.velocities(k)[max(n - 12, 0): n - 2, 0]).max()))
+    return frames, kicks
+
+
+def variant_row(folder: Path, row: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """A finished case's measures (or its status and message when it did not complete)."""
+    from ..io import CHECKPOINT, SUMMARY, read_checkpoint
+    from ..sweep.cases import read_record
+
+    if row.get("status") != "completed":
+        return {"status": row.get("status"), "message": (read_record(folder) or {}).get("message")}
+    summary = json.loads((folder / SUMMARY).read_text())
+    problem = config.from_saved(summary["parameters"])
+    frames, kicks = _frames(folder)
+    flags = read_checkpoint(folder / CHECKPOINT)["flags"]
+    return {"overrides": overrides, "status": summary["status"],
+            **measure(problem, summary, flags, frames, kicks)}
+
+
+def run_variants(base: list[str], fed_length_lc: float, cache: Path, workers: int,
+                 progress: bool = True) -> dict[str, dict[str, Any]]:
+    """Run (or find finished) every variant whose keys the base does not set (a variant of
+    a key the base fixes would be the default again)."""
+    from ..sweep.engine import run_sweep
+
+    set_by_base = {b.split("=")[0] for b in base}
+    names = [name for name, ov in variants().items()
+             if not any(o.split("=")[0] in set_by_base for o in ov)]
+    spec = sweep_spec(base, fed_length_lc, names)
+    report = run_sweep(spec, cache, workers=workers, progress=progress)
+    if report.interrupted:
+        raise KeyboardInterrupt
+    return {name: variant_row(cache / row["path"], row, variants()[name])
+            for name, row in zip(names, report.rows)}
 
 
 COLUMNS = [("max_bending_angle_deg", "max angle [deg]", "{:.1f}"),
@@ -142,10 +206,7 @@ def cmd(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     base = list(args.set or [])
-    jobs = [(name, ov, args.fed_length_lc, base) for name, ov in variants().items()
-            if not any(o.split("=")[0] == b.split("=")[0] for o in ov for b in base)]
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        rows = dict(pool.map(run_variant, jobs))
+    rows = run_variants(base, args.fed_length_lc, Path(args.cache), args.jobs)
     write_json_atomic(out / f"{args.name}.json", {"fed_length_lc": args.fed_length_lc,
                                                  "case": str(ROOT_EXAMPLE.name), "base": base,
                                                  "rows": rows})
@@ -166,7 +227,9 @@ def register(subparsers) -> None:
                               help="measure the effect of each modelling option (docs/model.md)")
     p.add_argument("--fed-length-lc", type=float, default=40.0)
     p.add_argument("--out", default="docs/options")
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--jobs", type=int, default=2, help="case processes (default 2)")
+    p.add_argument("--cache", default=DEFAULT_CACHE, help="folder of the variants' cases "
+                   "(default %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="applied to every variant (a variant of the same key is dropped)")
     p.add_argument("--name", default="options", help="output file stem (OUT/NAME.json, .md)")
@@ -175,4 +238,4 @@ def register(subparsers) -> None:
 
 if __name__ == "__main__":
     sys.exit(cmd(argparse.Namespace(out="docs/options", fed_length_lc=40.0, jobs=2, set=[],
-                                    name="options")))
+                                    name="options", cache=DEFAULT_CACHE)))
