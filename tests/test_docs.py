@@ -136,7 +136,7 @@ def test_the_path_check_finds_broken_paths(tmp_path):
 
 #: Files still naming the old out-of-repository reading notes; studies/reproduce.py is being
 #: split in another branch, so its two comments are changed when that lands (see the report).
-PENDING_NOTES_REFERENCES = {"src/sheetfold/studies/reproduce.py"}
+PENDING_NOTES_REFERENCES: set[str] = set()
 
 
 def test_no_reference_to_the_out_of_repository_notes():
