@@ -286,6 +286,7 @@ def run_child(checkout: Path, spec: dict, cache_dir: Path, pycache: Path, tmp: P
     env.update(PYTHONPATH=str(checkout / "src"), NUMBA_CACHE_DIR=str(cache_dir),
                PYTHONPYCACHEPREFIX=str(pycache), PYTHONNOUSERSITE="1")
     env.pop("NUMBA_DISABLE_JIT", None)
+    load = os.getloadavg()
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child",
                         json.dumps(spec), "--child-out", str(out_file)],
@@ -296,6 +297,7 @@ def run_child(checkout: Path, spec: dict, cache_dir: Path, pycache: Path, tmp: P
                            f"{r.stderr[-4000:]}")
     res = json.loads(out_file.read_text())
     res["process_wall_seconds"] = wall
+    res["load_average_before"] = load
     return res
 
 
