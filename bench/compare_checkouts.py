@@ -31,6 +31,9 @@ Metrics, each the median over ``--repeat`` runs, with the ratio candidate / base
 * ``warm_start_<method>_s``: a second fresh process reusing that cache folder, the same
   difference (loading the cached machine code, and compiling whatever numba cannot cache).
   Reported, no limit.
+* the same four limited metrics in CPU time (``time.process_time`` of the child): the
+  compile's CPU seconds, and the kernel metrics scaled by the ``simulate`` call's CPU / wall
+  fraction (an estimate). Less sensitive to other processes on a shared machine; no verdict.
 
 Results: the reference and fast runs above (and the tiny runs) record sha256 of the final
 positions and velocities, the energy ledger (``summary["energy"]``), the touchdown count and
@@ -67,6 +70,11 @@ METRICS = {
     "cold_compile_fast_s": ("cold-start compile, fast [s]", 1.20),
     "warm_start_reference_s": ("warm-cache start, reference [s]", None),
     "warm_start_fast_s": ("warm-cache start, fast [s]", None),
+    # the same in CPU time (less sensitive to other load on the machine); no verdict
+    "reference_ns_per_particle_step_cpu": ("reference kernel, CPU ns / particle-step", None),
+    "fast_wall_s_per_sim_s_cpu": ("fast (sleeping), CPU s / simulated s", None),
+    "cold_compile_reference_cpu_s": ("cold-start compile, reference [CPU s]", None),
+    "cold_compile_fast_cpu_s": ("cold-start compile, fast [CPU s]", None),
 }
 
 #: result fields that must agree for "bit-identical"
@@ -128,15 +136,16 @@ def _run(checkout: Path, case: str, fed_length_lc: float, frames: int, analyse) 
 
     path, overrides = _case(checkout, case, fed_length_lc, frames)
     problem = config.load(path, overrides)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = simulate(problem, analyse=analyse)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
     s = result.summary
     st = s["stats"]
     folds = s.get("folds", {})
     return {"case": case, "fed_length_lc": fed_length_lc, "frames": frames,
             "config": str(path), "config_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
             "overrides": overrides, "status": s.get("status"), "total_seconds": total,
+            "total_cpu_seconds": cpu, "cpu_fraction": cpu / total if total > 0 else math.nan,
             "ns_per_particle_step": st.get("ns_per_particle_step"),
             "wall_seconds_per_simulated_second": st.get("wall_seconds_per_simulated_second"),
             "kernel_wall_seconds": st.get("wall_seconds"),
@@ -164,12 +173,18 @@ def child(spec: dict) -> dict:
         warm = _run(checkout, spec["case"], spec["warmup_lc"], 2, analyse)
         out["warmup_seconds"] = warm["total_seconds"]
         out.update(_run(checkout, spec["case"], spec["fed_length_lc"], spec["frames"], analyse))
+        # the kernel's share of CPU time, estimated with the whole call's CPU / wall fraction
+        for key in ("ns_per_particle_step", "wall_seconds_per_simulated_second"):
+            if out.get(key) is not None:
+                out[key + "_cpu"] = out[key] * out["cpu_fraction"]
     elif spec["job"] == "startup":
         first = _run(checkout, spec["case"], spec["tiny_lc"], 2, analyse)
         again = _run(checkout, spec["case"], spec["tiny_lc"], 2, analyse)
         out.update({"first_seconds": first["total_seconds"],
                     "repeat_seconds": again["total_seconds"],
                     "compile_seconds": first["total_seconds"] - again["total_seconds"],
+                    "compile_cpu_seconds": (first["total_cpu_seconds"]
+                                            - again["total_cpu_seconds"]),
                     "tiny": again})
         out["repeat_identical"] = all(first[k] == again[k] for k in RESULT_KEYS)
     else:
@@ -403,7 +418,11 @@ def main(argv: list[str] | None = None) -> int:
                "cold_compile_reference_s": ("cold_reference", "compile_seconds"),
                "cold_compile_fast_s": ("cold_fast", "compile_seconds"),
                "warm_start_reference_s": ("warm_reference", "compile_seconds"),
-               "warm_start_fast_s": ("warm_fast", "compile_seconds")}
+               "warm_start_fast_s": ("warm_fast", "compile_seconds"),
+               "reference_ns_per_particle_step_cpu": ("reference", "ns_per_particle_step_cpu"),
+               "fast_wall_s_per_sim_s_cpu": ("fast", "wall_seconds_per_simulated_second_cpu"),
+               "cold_compile_reference_cpu_s": ("cold_reference", "compile_cpu_seconds"),
+               "cold_compile_fast_cpu_s": ("cold_fast", "compile_cpu_seconds")}
     metrics = {}
     for key, (name, field) in sources.items():
         v = values(name, field)
