@@ -77,6 +77,8 @@ METRICS = {
     "cold_compile_fast_cpu_s": ("cold-start compile, fast [CPU s]", None),
 }
 
+WHO = ("baseline", "candidate")
+
 #: result fields that must agree for "bit-identical"
 RESULT_KEYS = ("positions_sha256", "velocities_sha256", "energy", "touchdowns", "n_folds",
                "steady", "steps", "dt", "n_particles")
@@ -153,7 +155,8 @@ def _run(checkout: Path, case: str, fed_length_lc: float, frames: int, analyse) 
             "dt": st.get("dt"), "n_particles": st.get("n_particles"),
             "particles_asleep": st.get("particles_asleep"),
             "positions_sha256": _sha(result.positions),
-            "velocities_sha256": _sha(result.velocities),
+            "velocities_sha256": (_sha(result.velocities) if hasattr(result, "velocities")
+                                  else None),
             "energy": s.get("energy"), "touchdowns": folds.get("touchdowns"),
             "n_folds": folds.get("n_folds"), "steady": s.get("steady")}
 
@@ -190,6 +193,8 @@ def child(spec: dict) -> dict:
     else:
         raise ValueError(spec["job"])
     _verify_import(src)  # modules imported lazily during the runs too
+    if spec["job"] == "startup":
+        out["import_plus_compile_seconds"] = import_seconds + out["compile_seconds"]
     return out
 
 
@@ -340,6 +345,66 @@ def _cache_files(d: Path) -> int:
     return sum(1 for p in d.rglob("*") if p.suffix in (".nbi", ".nbc"))
 
 
+def aggregate(runs: dict[str, dict[str, list[dict]]]) -> tuple[dict, dict, dict, dict]:
+    """(metrics, extra, results, checks) from the children's results, by job name and checkout."""
+    def values(name, field):
+        return {w: [r.get(field) for r in runs[name][w]] for w in WHO}
+
+    sources = {"reference_ns_per_particle_step": ("reference", "ns_per_particle_step"),
+               "fast_wall_s_per_sim_s": ("fast", "wall_seconds_per_simulated_second"),
+               "cold_compile_reference_s": ("cold_reference", "compile_seconds"),
+               "cold_compile_fast_s": ("cold_fast", "compile_seconds"),
+               "warm_start_reference_s": ("warm_reference", "compile_seconds"),
+               "warm_start_fast_s": ("warm_fast", "compile_seconds"),
+               "reference_ns_per_particle_step_cpu": ("reference", "ns_per_particle_step_cpu"),
+               "fast_wall_s_per_sim_s_cpu": ("fast", "wall_seconds_per_simulated_second_cpu"),
+               "cold_compile_reference_cpu_s": ("cold_reference", "compile_cpu_seconds"),
+               "cold_compile_fast_cpu_s": ("cold_fast", "compile_cpu_seconds")}
+    metrics = {}
+    for key, (name, field) in sources.items():
+        v = values(name, field)
+        metrics[key] = summarise(v["baseline"], v["candidate"], METRICS[key][1])
+    extra = {}
+    for name in ("cold_reference", "cold_fast", "warm_reference", "warm_fast"):
+        for field in ("first_seconds", "import_seconds", "import_plus_compile_seconds",
+                      "process_wall_seconds"):
+            v = values(name, field)
+            extra[f"{name}_{field}"] = summarise(v["baseline"], v["candidate"], None)
+    for name in ("reference", "fast"):
+        for field in ("total_seconds", "process_wall_seconds"):
+            v = values(name, field)
+            extra[f"{name}_{field}"] = summarise(v["baseline"], v["candidate"], None)
+
+    def result_rows(name):
+        if runs[name]["baseline"][0]["job"] == "timing":
+            return runs[name]["baseline"], runs[name]["candidate"]
+        return ([r["tiny"] for r in runs[name]["baseline"]],
+                [r["tiny"] for r in runs[name]["candidate"]])
+
+    results = {}
+    for name, label in (("reference", "reference"), ("fast", "fast"),
+                        ("cold_reference", "reference tiny"), ("cold_fast", "fast tiny")):
+        results[label] = compare_results(*result_rows(name))
+    checks = {"cold_cache_was_empty": all(r["cache_files_before"] == 0
+                                          for n in ("cold_reference", "cold_fast")
+                                          for w in WHO for r in runs[n][w]),
+              "cold_run_filled_cache": all(r["cache_files_after"] > 0
+                                           for n in ("cold_reference", "cold_fast")
+                                           for w in WHO for r in runs[n][w]),
+              "sheetfold_files": {w: sorted({r["sheetfold_file"] for n in runs
+                                             for r in runs[n][w]}) for w in WHO},
+              "startup_repeat_identical": all(r["repeat_identical"]
+                                              for n in runs for w in WHO
+                                              for r in runs[n][w] if r["job"] == "startup")}
+    # compilation moved into the import (eager signatures, a factory run at import) would
+    # escape "first call minus repeat": flag a cold import much slower than a warm one
+    checks["compile_at_import"] = {
+        f"{w}_{m}": median([r["import_seconds"] for r in runs[f"cold_{m}"][w]])
+        - median([r["import_seconds"] for r in runs[f"warm_{m}"][w]]) > 1.0
+        for w in WHO for m in ("reference", "fast")}
+    return metrics, extra, results, checks
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="checkout of the pre-redesign commit")
@@ -410,54 +475,7 @@ def main(argv: list[str] | None = None) -> int:
     info["wall_seconds"] = time.perf_counter() - t_start
     info["machine_end"] = machine()
 
-    def values(name, field):
-        return {w: [r[field] for r in runs[name][w]] for w in ("baseline", "candidate")}
-
-    sources = {"reference_ns_per_particle_step": ("reference", "ns_per_particle_step"),
-               "fast_wall_s_per_sim_s": ("fast", "wall_seconds_per_simulated_second"),
-               "cold_compile_reference_s": ("cold_reference", "compile_seconds"),
-               "cold_compile_fast_s": ("cold_fast", "compile_seconds"),
-               "warm_start_reference_s": ("warm_reference", "compile_seconds"),
-               "warm_start_fast_s": ("warm_fast", "compile_seconds"),
-               "reference_ns_per_particle_step_cpu": ("reference", "ns_per_particle_step_cpu"),
-               "fast_wall_s_per_sim_s_cpu": ("fast", "wall_seconds_per_simulated_second_cpu"),
-               "cold_compile_reference_cpu_s": ("cold_reference", "compile_cpu_seconds"),
-               "cold_compile_fast_cpu_s": ("cold_fast", "compile_cpu_seconds")}
-    metrics = {}
-    for key, (name, field) in sources.items():
-        v = values(name, field)
-        metrics[key] = summarise(v["baseline"], v["candidate"], METRICS[key][1])
-    extra = {}
-    for name in ("cold_reference", "cold_fast", "warm_reference", "warm_fast"):
-        for field in ("first_seconds", "import_seconds", "process_wall_seconds"):
-            v = values(name, field)
-            extra[f"{name}_{field}"] = summarise(v["baseline"], v["candidate"], None)
-    for name in ("reference", "fast"):
-        for field in ("total_seconds", "process_wall_seconds"):
-            v = values(name, field)
-            extra[f"{name}_{field}"] = summarise(v["baseline"], v["candidate"], None)
-
-    def result_rows(name):
-        if runs[name]["baseline"][0]["job"] == "timing":
-            return runs[name]["baseline"], runs[name]["candidate"]
-        return ([r["tiny"] for r in runs[name]["baseline"]],
-                [r["tiny"] for r in runs[name]["candidate"]])
-
-    results = {}
-    for name, label in (("reference", "reference"), ("fast", "fast"),
-                        ("cold_reference", "reference tiny"), ("cold_fast", "fast tiny")):
-        results[label] = compare_results(*result_rows(name))
-    checks = {"cold_cache_was_empty": all(r["cache_files_before"] == 0
-                                          for n in ("cold_reference", "cold_fast")
-                                          for w in checkouts for r in runs[n][w]),
-              "cold_run_filled_cache": all(r["cache_files_after"] > 0
-                                           for n in ("cold_reference", "cold_fast")
-                                           for w in checkouts for r in runs[n][w]),
-              "sheetfold_files": {w: sorted({r["sheetfold_file"] for n in runs
-                                             for r in runs[n][w]}) for w in checkouts},
-              "startup_repeat_identical": all(r["repeat_identical"]
-                                              for n in runs for w in checkouts
-                                              for r in runs[n][w] if r["job"] == "startup")}
+    metrics, extra, results, checks = aggregate(runs)
     out = {**info, "metrics": metrics, "extra": extra, "results": results, "checks": checks,
            "runs": runs}
     text = (table(metrics) + "\n\nIdentical results (final positions, velocities, energy ledger, "

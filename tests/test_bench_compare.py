@@ -70,3 +70,36 @@ def test_compare_results(cc):
     assert not diff["identical"] and not diff["candidate_repeats_identical"]
     assert [k for k, ok in diff["fields"].items() if not ok] == ["positions_sha256"]
     assert "positions_sha256" in cc.results_table({"x": diff})
+
+
+def _child(job, case, value, **kw):
+    """A fake child result with every field :func:`aggregate` reads."""
+    r = {"job": job, "case": case, "sheetfold_file": "/x/src/sheetfold/__init__.py",
+         "import_seconds": 0.5, "process_wall_seconds": 3.0, "cache_files_before": 0,
+         "cache_files_after": 5, **kw}
+    if job == "timing":
+        r.update(_run(), ns_per_particle_step=value, wall_seconds_per_simulated_second=value,
+                 ns_per_particle_step_cpu=value, total_seconds=2.0,
+                 wall_seconds_per_simulated_second_cpu=value)
+    else:
+        r.update(first_seconds=value + 0.1, compile_seconds=value, compile_cpu_seconds=value,
+                 import_plus_compile_seconds=value + 0.5, repeat_identical=True, tiny=_run())
+    return r
+
+
+def test_aggregate(cc):
+    names = {"reference": ("timing", "reference"), "fast": ("timing", "fast"),
+             "cold_reference": ("startup", "reference"), "warm_reference": ("startup", "reference"),
+             "cold_fast": ("startup", "fast"), "warm_fast": ("startup", "fast")}
+    runs = {n: {"baseline": [_child(j, c, 10.0), _child(j, c, 12.0)],
+                "candidate": [_child(j, c, 11.0), _child(j, c, 13.0)]}
+            for n, (j, c) in names.items()}
+    metrics, extra, results, checks = cc.aggregate(runs)
+    assert set(metrics) == set(cc.METRICS)
+    assert metrics["reference_ns_per_particle_step"]["ratio"] == pytest.approx(12 / 11)
+    assert metrics["reference_ns_per_particle_step"]["within"] is False
+    assert metrics["cold_compile_fast_s"]["within"] is True
+    assert all(r["identical"] for r in results.values())
+    assert checks["cold_cache_was_empty"] and checks["startup_repeat_identical"]
+    assert not any(checks["compile_at_import"].values())
+    assert extra["cold_fast_import_plus_compile_seconds"]["candidate_median"] == 12.5
