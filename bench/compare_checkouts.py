@@ -12,7 +12,8 @@ use only the public API (``sheetfold.config.load``, ``sheetfold.simulate``,
 that ``sheetfold run`` passes to ``simulate``), each checkout's own ``examples/``, and run
 one at a time, interleaved: baseline, candidate, then candidate, baseline in the next repeat
 (``--order alternate``, the default, cancels a linear drift of the machine; ``--order
-fixed`` keeps baseline first).
+fixed`` keeps baseline first). The children write nothing into the checkouts: numba's cache
+goes to temporary folders (``NUMBA_CACHE_DIR``), bytecode is not written.
 
 Metrics, each the median over ``--repeat`` runs, with the ratio candidate / baseline:
 
@@ -133,14 +134,25 @@ def _sha(a) -> str:
     return hashlib.sha256(np.ascontiguousarray(a, dtype=np.float64).tobytes()).hexdigest()
 
 
+def _switches() -> int:
+    """Involuntary context switches of this process so far (other load preempting it)."""
+    try:
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_nivcsw
+    except (ImportError, OSError):
+        return 0
+
+
 def _run(checkout: Path, case: str, fed_length_lc: float, frames: int, analyse) -> dict:
     from sheetfold import config, simulate
 
     path, overrides = _case(checkout, case, fed_length_lc, frames)
     problem = config.load(path, overrides)
+    sw0 = _switches()
     t0, c0 = time.perf_counter(), time.process_time()
     result = simulate(problem, analyse=analyse)
     total, cpu = time.perf_counter() - t0, time.process_time() - c0
+    switches = _switches() - sw0
     s = result.summary
     st = s["stats"]
     folds = s.get("folds", {})
@@ -148,6 +160,7 @@ def _run(checkout: Path, case: str, fed_length_lc: float, frames: int, analyse) 
             "config": str(path), "config_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
             "overrides": overrides, "status": s.get("status"), "total_seconds": total,
             "total_cpu_seconds": cpu, "cpu_fraction": cpu / total if total > 0 else math.nan,
+            "involuntary_context_switches": switches,
             "ns_per_particle_step": st.get("ns_per_particle_step"),
             "wall_seconds_per_simulated_second": st.get("wall_seconds_per_simulated_second"),
             "kernel_wall_seconds": st.get("wall_seconds"),
@@ -165,12 +178,13 @@ def child(spec: dict) -> dict:
     """One measurement in this (fresh) process; ``spec`` from :func:`child_spec`."""
     checkout = Path(spec["checkout"])
     src = (checkout / "src").resolve()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     imported = _verify_import(src)
-    import_seconds = time.perf_counter() - t0
+    import_seconds, import_cpu = time.perf_counter() - t0, time.process_time() - c0
     analyse = _analyser()
     out = {"job": spec["job"], "case": spec["case"], "sheetfold_file": imported,
-           "import_seconds": import_seconds, "analysis_hook": analyse is not None,
+           "import_seconds": import_seconds, "import_cpu_seconds": import_cpu,
+           "analysis_hook": analyse is not None,
            "numba_cache_dir": os.environ.get("NUMBA_CACHE_DIR")}
     if spec["job"] == "timing":
         warm = _run(checkout, spec["case"], spec["warmup_lc"], 2, analyse)
@@ -298,13 +312,13 @@ def git_info(checkout: Path) -> dict:
             "dirty": bool(status) if status is not None else None}
 
 
-def run_child(checkout: Path, spec: dict, cache_dir: Path, pycache: Path, tmp: Path) -> dict:
+def run_child(checkout: Path, spec: dict, cache_dir: Path, tmp: Path) -> dict:
     """Run :func:`child` in a fresh process for ``checkout``; its JSON result."""
     spec = {**spec, "checkout": str(checkout)}
     out_file = Path(tempfile.mkstemp(suffix=".json", dir=tmp)[1])
     env = dict(os.environ)
     env.update(PYTHONPATH=str(checkout / "src"), NUMBA_CACHE_DIR=str(cache_dir),
-               PYTHONPYCACHEPREFIX=str(pycache), PYTHONNOUSERSITE="1")
+               PYTHONDONTWRITEBYTECODE="1", PYTHONNOUSERSITE="1")  # write nothing in checkouts
     env.pop("NUMBA_DISABLE_JIT", None)
     load = os.getloadavg()
     t0 = time.perf_counter()
@@ -366,8 +380,8 @@ def aggregate(runs: dict[str, dict[str, list[dict]]]) -> tuple[dict, dict, dict,
         metrics[key] = summarise(v["baseline"], v["candidate"], METRICS[key][1])
     extra = {}
     for name in ("cold_reference", "cold_fast", "warm_reference", "warm_fast"):
-        for field in ("first_seconds", "import_seconds", "import_plus_compile_seconds",
-                      "process_wall_seconds"):
+        for field in ("first_seconds", "import_seconds", "import_cpu_seconds",
+                      "import_plus_compile_seconds", "process_wall_seconds"):
             v = values(name, field)
             extra[f"{name}_{field}"] = summarise(v["baseline"], v["candidate"], None)
     for name in ("reference", "fast"):
@@ -397,10 +411,10 @@ def aggregate(runs: dict[str, dict[str, list[dict]]]) -> tuple[dict, dict, dict,
                                               for n in runs for w in WHO
                                               for r in runs[n][w] if r["job"] == "startup")}
     # compilation moved into the import (eager signatures, a factory run at import) would
-    # escape "first call minus repeat": flag a cold import much slower than a warm one
+    # escape "first call minus repeat": flag a cold import taking 1 CPU s more than a warm one
     checks["compile_at_import"] = {
-        f"{w}_{m}": median([r["import_seconds"] for r in runs[f"cold_{m}"][w]])
-        - median([r["import_seconds"] for r in runs[f"warm_{m}"][w]]) > 1.0
+        f"{w}_{m}": median([r.get("import_cpu_seconds") for r in runs[f"cold_{m}"][w]])
+        - median([r.get("import_cpu_seconds") for r in runs[f"warm_{m}"][w]]) > 1.0
         for w in WHO for m in ("reference", "fast")}
     return metrics, extra, results, checks
 
@@ -445,7 +459,6 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="sheetfold-compare-") as tmpname:
         tmp = Path(tmpname)
-        pycache = {k: tmp / f"pycache-{k}" for k in checkouts}
         timing_cache = {k: tmp / f"numba-timing-{k}" for k in checkouts}
         for i in range(repeat):
             order = ["baseline", "candidate"]
@@ -462,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
                     else:
                         cache = cold_cache[who, job["case"]]
                     before = _cache_files(cache)
-                    res = run_child(checkouts[who], job, cache, pycache[who], tmp)
+                    res = run_child(checkouts[who], job, cache, tmp)
                     res["repeat"] = i
                     res["cache_files_before"] = before
                     res["cache_files_after"] = _cache_files(cache)

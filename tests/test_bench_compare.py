@@ -75,7 +75,7 @@ def test_compare_results(cc):
 def _child(job, case, value, **kw):
     """A fake child result with every field :func:`aggregate` reads."""
     r = {"job": job, "case": case, "sheetfold_file": "/x/src/sheetfold/__init__.py",
-         "import_seconds": 0.5, "process_wall_seconds": 3.0, "cache_files_before": 0,
+         "import_seconds": 0.5, "import_cpu_seconds": 0.4, "process_wall_seconds": 3.0, "cache_files_before": 0,
          "cache_files_after": 5, **kw}
     if job == "timing":
         r.update(_run(), ns_per_particle_step=value, wall_seconds_per_simulated_second=value,
