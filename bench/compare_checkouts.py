@@ -306,7 +306,10 @@ def git_info(checkout: Path) -> dict:
         return r.stdout.strip() if r.returncode == 0 else None
 
     status = git("status", "--porcelain", "--untracked-files=no")
+    diff = git("diff", "HEAD") if status else None
     return {"path": str(checkout), "commit": git("rev-parse", "HEAD"),
+            "uncommitted_diff_sha256": (hashlib.sha256(diff.encode()).hexdigest()
+                                        if diff else None),
             "describe": git("log", "-1", "--format=%h %s"), "branch": git("rev-parse",
                                                                           "--abbrev-ref", "HEAD"),
             "dirty": bool(status) if status is not None else None}
