@@ -159,7 +159,7 @@ def test_animation_gif_and_mp4_frame_counts(run_dir):
     assert gif == run_dir / "folding.gif"
     frames = iio3.imread(gif, index=None)
     assert frames.shape[0] == 5 and frames.shape[-1] in (3, 4)
-    if not plotting._ffmpeg_available():
+    if not plotting.animation._ffmpeg_available():
         pytest.skip("ffmpeg (imageio-ffmpeg) is not available")
     mp4 = plotting.animate_run(run_dir, fps=30)
     assert mp4 == run_dir / "folding.mp4"
@@ -174,7 +174,7 @@ def test_animation_gif_and_mp4_frame_counts(run_dir):
 
 
 def test_mp4_falls_back_to_gif_without_ffmpeg(synthetic, monkeypatch, capsys):
-    monkeypatch.setattr(plotting, "_ffmpeg_available", lambda: False)
+    monkeypatch.setattr(plotting.animation, "_ffmpeg_available", lambda: False)
     out = plotting.animate_run(synthetic, fmt="mp4", max_frames=3)
     assert out == synthetic / "folding.gif" and out.exists()
     assert not (synthetic / "folding.mp4").exists()
@@ -186,7 +186,7 @@ def test_interrupted_animation_leaves_no_file(synthetic, monkeypatch):
         Path(tmp).write_bytes(b"GIF89a half")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(plotting, "_write_gif", broken)
+    monkeypatch.setattr(plotting.animation, "_write_gif", broken)
     with pytest.raises(KeyboardInterrupt):
         plotting.animate_run(synthetic, fmt="gif")
     assert not (synthetic / "folding.gif").exists()

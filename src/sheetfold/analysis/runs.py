@@ -1,0 +1,84 @@
+"""The fold analysis of a run folder or an in-memory run, and the ``summary.json`` hook."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .thresholds import CONTACT_HEIGHT_LC, GEOMETRY_KEYS, LINE_CONTACT_LC, STEADY_K, STEADY_TOL
+from .tracker import FoldTracker
+
+
+def analyse_run(out_dir: Path | str | None = None, frames: Any = None,
+                summary: dict | None = None, *, measure: str = "window", k: int = STEADY_K,
+                tol: float = STEADY_TOL, **options: Any
+                ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """(folds, steady) of a run folder ``out_dir``, or of in-memory ``frames`` + ``summary``.
+
+    ``options`` go to :class:`FoldTracker` (contact_height, line_contact, min_fold, x_feed).
+    """
+    from ..io import Trajectory
+
+    if out_dir is not None:
+        traj = Trajectory(out_dir)
+        a0 = float(traj.attrs["spacing"])
+        l_c = float(traj.attrs["gravitobending_length"])
+        t_td, i_td = traj.touchdown_time, traj.touchdown_index
+        seq = traj.frames()
+    else:
+        summary = summary or {}
+        a0 = float(summary["parameters"]["numerics"]["spacing"])
+        l_c = float(summary["derived"]["gravitobending_length"])
+        t_td = getattr(frames, "touchdown_time", None)
+        i_td = getattr(frames, "touchdown_index", None)
+        if i_td is None and "touchdown_particles" in summary.get("folds", {}):
+            t_td = summary["folds"]["touchdown_times"]
+            i_td = summary["folds"]["touchdown_particles"]
+        seq = zip(frames.time, frames.positions)
+    tracker = FoldTracker(a0, l_c, measure=measure, **options)
+    for t, pos in seq:
+        tracker.update(float(t), pos, t_td, i_td)
+    return tracker.folds(), tracker.steady(k=k, tol=tol)
+
+
+def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dict[str, Any]:
+    """The ``simulate(..., analyse=)`` hook: ``folds`` (extended) and ``steady`` for summary.json.
+
+    Keeps the kernel's ``folds`` keys (touchdowns, touchdown_times, touchdown_particles) and
+    adds ``list`` (one dict per fold, see :func:`detect_folds`), ``n_folds`` and the
+    definitions used.  An analysis failure does not lose the run's summary: it is reported
+    under ``folds["error"]`` and in ``warnings``.
+    """
+    base = dict((summary or {}).get("folds", {}))
+    try:
+        folds, steady = analyse_run(out_dir, frames, summary)
+    except Exception as e:  # noqa: BLE001 - the run's summary must still be written
+        msg = f"fold analysis failed: {type(e).__name__}: {e}"
+        base.update(list=[], n_folds=0, error=msg)
+        return {"folds": base,
+                "steady": {"reached": False, "n_folds": 0, "steady_from_fold": None,
+                           "morphology": None,
+                           **{key + s: None for key in GEOMETRY_KEYS
+                              for s in ("", "_lc", "_std", "_std_lc")}},
+                "warnings": list((summary or {}).get("warnings", [])) + [msg]}
+    base["list"] = folds
+    base["n_folds"] = len(folds)
+    base["definitions"] = DEFINITIONS
+    return {"folds": base, "steady": steady}
+
+
+#: What the numbers in summary.json mean (docs/fold_analysis.md has the reasons).
+DEFINITIONS = {
+    "fold": "sheet between successive touchdowns (new contact regions); fold 0, from the "
+            "lower end, is the start-up fold",
+    "fold_length": "rest length of that sheet, (last - first particle) a0",
+    "side": "+1 (right) / -1 (left) of the feed line at the fold's far end",
+    "fold_width": "max |x - x_feed| over the fold: feed line to the far end",
+    "fold_height": "max y over the fold",
+    "contact_length": f"longest run of the fold's sheet with y < {CONTACT_HEIGHT_LC} l_c",
+    "morphology": f"line if contact_length > {LINE_CONTACT_LC} l_c, else point",
+    "measured": "mean over the fold's window: the frames from the one at or after the "
+                "touchdown that closes it to the one before the next fold closes "
+                "(*_close_lc: the closing frame alone)",
+    "doc": "docs/fold_analysis.md",
+}
