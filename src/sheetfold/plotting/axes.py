@@ -5,8 +5,8 @@ matplotlib is imported inside the functions, so importing the package stays chea
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any, Iterator
+import functools
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -57,16 +57,19 @@ def new_axes(ax: "Axes | None", figsize: tuple[float, float]) -> "Axes":
     return ax
 
 
-@contextmanager
-def styled(ax: "Axes | None") -> Iterator[None]:
-    """STYLE while drawing on a figure this module creates; the caller's rc otherwise."""
-    if ax is not None:
-        yield
-        return
-    import matplotlib as mpl
+def in_style(draw: Callable[..., "Axes"]) -> Callable[..., "Axes"]:
+    """``draw(traj, ax=None, ...)`` in STYLE when it makes its own figure (``ax`` None); on
+    the caller's axes, in the caller's rc."""
+    @functools.wraps(draw)
+    def drawn(traj: Trajectory, ax: "Axes | None" = None, *args: Any, **kwargs: Any) -> "Axes":
+        if ax is not None:
+            return draw(traj, ax, *args, **kwargs)
+        import matplotlib as mpl
 
-    with mpl.rc_context(STYLE):
-        yield
+        with mpl.rc_context(STYLE):
+            return draw(traj, ax, *args, **kwargs)
+
+    return drawn
 
 
 def draw_scene(ax: "Axes", traj: Trajectory, *, ground: bool = True, feed: bool = True,

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..io import Trajectory
-from .axes import fed_length_axis, new_axes, styled
+from .axes import fed_length_axis, in_style, new_axes
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -31,6 +31,7 @@ def _energy_unit(scale: float) -> tuple[float, str]:
     return 1e-9, "nJ"
 
 
+@in_style
 def plot_energy(traj: Trajectory, ax: "Axes | None" = None, *, legend: bool | str = "auto",
                 dissipation_detail: bool = False, fed_axis: bool = True) -> "Axes":
     """The energy budget against time.
@@ -41,12 +42,6 @@ def plot_energy(traj: Trajectory, ax: "Axes | None" = None, *, legend: bool | st
     With ``dissipation_detail`` each dissipation channel is drawn too; ``legend="outside"``
     puts the legend to the right of the axes (the default on a new figure), True inside.  Faint vertical lines mark the touchdowns.
     """
-    with styled(ax):
-        return _plot_energy(**locals())
-
-
-def _plot_energy(traj: Trajectory, ax: "Axes | None" = None, *, legend: bool | str = "auto",
-                dissipation_detail: bool = False, fed_axis: bool = True) -> "Axes":
     if legend == "auto":
         legend = "outside" if ax is None else True
     ax = new_axes(ax, (5.0, 3.0))

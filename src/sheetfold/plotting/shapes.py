@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from ..io import Trajectory
-from .axes import SHEET_COLOR, draw_scene, fed_length_axis, label_axes, new_axes, styled
+from .axes import SHEET_COLOR, draw_scene, fed_length_axis, in_style, label_axes, new_axes
 from .run_data import (axis_limits, extent, fed_length, frames_at, frames_evenly, length_scale,
                        touchdowns_at)
 
@@ -17,6 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
 
+@in_style
 def plot_snapshots(traj: Trajectory, ax: "Axes | None" = None,
                    times: Sequence[float] | None = None, n: int = 8, *,
                    frames: Sequence[int] | None = None,
@@ -33,17 +34,6 @@ def plot_snapshots(traj: Trajectory, ax: "Axes | None" = None,
     from the feed line x = 0.
     The colorbar (in ``cax`` if given) shows t [s] and the fed length / l_c.  Returns the axes.
     """
-    with styled(ax):
-        return _plot_snapshots(**locals())
-
-
-def _plot_snapshots(traj: Trajectory, ax: "Axes | None" = None,
-                   times: Sequence[float] | None = None, n: int = 8, *,
-                   frames: Sequence[int] | None = None,
-                   t_range: tuple[float, float] | None = None,
-                   cmap: str = "viridis", colorbar: bool = True, numbers: bool = False,
-                   ground: bool = True, feed: bool = True, limits: bool = True,
-                   cax: "Axes | None" = None, lw: float = 1.1) -> "Axes":
     import matplotlib as mpl
 
     ax = new_axes(ax, (4.4, 4.2))
@@ -88,18 +78,13 @@ def _plot_snapshots(traj: Trajectory, ax: "Axes | None" = None,
     return ax
 
 
+@in_style
 def plot_final(traj: Trajectory, ax: "Axes | None" = None, *, frame: int = -1,
                touchdowns: bool = True, limits: bool = True, info: bool = True) -> "Axes":
     """One configuration (default the last frame) with the touchdown points, like Fig. 5.
 
     ``info`` writes the time and fed length in the corner.
     """
-    with styled(ax):
-        return _plot_final(**locals())
-
-
-def _plot_final(traj: Trajectory, ax: "Axes | None" = None, *, frame: int = -1,
-               touchdowns: bool = True, limits: bool = True, info: bool = True) -> "Axes":
     ax = new_axes(ax, (3.4, 4.6))
     k = int(frame) % len(traj)
     lc = length_scale(traj)
