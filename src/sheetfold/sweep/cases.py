@@ -14,6 +14,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import tempfile
 import traceback
 from dataclasses import dataclass, field
@@ -184,6 +185,29 @@ def error_info(exc: BaseException, with_traceback: bool = True) -> dict[str, Any
     if with_traceback:
         info["traceback"] = "".join(traceback.format_exception(exc))
     return info
+
+
+#: seconds a case process gets to save its state after an interrupt before it is killed
+STOP_GRACE = 15.0
+
+
+def killed_record(payload: dict, status: str, message: str, **extra) -> dict[str, Any]:
+    """The final record of a case stopped from outside (``killed``, ``timeout``)."""
+    return base_record(payload, status, final=True, message=message,
+                       error={"type": status.capitalize(), "message": message},
+                       finished=now(), **extra)
+
+
+def exit_message(code: int | None) -> str:
+    """Why a case process with exit status ``code`` left no result."""
+    if code is not None and code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        hint = " (out of memory, or killed by hand)" if name == "SIGKILL" else ""
+        return f"the case process was killed by {name}{hint}"
+    return f"the case process exited with status {code} without a result"
 
 
 def compact_summary(summary: dict[str, Any] | None) -> dict[str, Any] | None:

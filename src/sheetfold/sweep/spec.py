@@ -358,7 +358,39 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
     if unknown:
         k = sorted(unknown)[0]
         raise SweepError(k, data[k], "one of the sweep file keys: " + ", ".join(sorted(TOP_KEYS)))
-    here = path.parent if path is not None else Path.cwd()
+    base, base_path = _base_run(data, path.parent if path is not None else Path.cwd(), overrides)
+    sw = _sweep_table(data)
+    entries, zip_dims = _swept_entries(data)
+    keys = [e[1] for e in entries]
+    for k in keys:
+        if keys.count(k) > 1:
+            raise SweepError(k, None, "swept once (it appears in more than one of grid, zip, bisect)")
+    names = _dim_names([(e[1], e[3]) for e in entries])
+    all_names = names + zip_dims
+    for n in all_names:
+        if all_names.count(n) > 1:
+            raise SweepError("dim", n, "a unique dimension name", "set dim = ... to rename one")
+    grid = [Axis(k, d, v) for (w, k, v, _), d in zip(entries, names) if w == "grid"]
+    zips = []
+    for i, zdim in enumerate(zip_dims):
+        axes = tuple(Axis(k, d, v) for (w, k, v, _), d in zip(entries, names) if w == f"zip{i}")
+        zips.append(ZipGroup(zdim, axes))
+    bis = _bisect(data["bisect"], names[-1]) if "bisect" in data else None
+    if not grid and not zips and bis is None:
+        raise SweepError("grid", None, "given (or zip, or bisect): nothing is swept")
+    n_points = math.prod([len(a.values) for a in grid] + [len(z) for z in zips])
+    if n_points > MAX_VALUES:
+        raise SweepError("grid", n_points, f"at most {MAX_VALUES} points (grid x zip)",
+                         " x ".join(f"{a.dim}: {len(a.values)}" for a in grid))
+    return SweepSpec(name=sw.get("name", path.stem if path is not None else "sweep"), base=base,
+                     grid=grid, zips=zips, bisect=bis, path=path, base_path=base_path, text=text,
+                     **_run_settings(sw))
+
+
+def _base_run(data: dict[str, Any], here: Path, overrides: list[str] | None
+              ) -> tuple[dict[str, Any], Path | None]:
+    """The run configuration every case starts from, and the ``base`` file it was read from:
+    ``base``, then ``base_overrides``, then ``set`` and the command line's ``overrides``."""
     base: dict[str, Any] = {}
     base_path = None
     if "base" in data:
@@ -389,7 +421,11 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
     for section, values in base.items():
         if section not in config.KEYS:
             raise SweepError(section, values, "a section among " + ", ".join(config.KEYS))
+    return base, base_path
 
+
+def _sweep_table(data: dict[str, Any]) -> dict[str, Any]:
+    """The ``[sweep]`` table, its keys checked (their values: :func:`_run_settings`)."""
     sw = data.get("sweep", {})
     if not isinstance(sw, dict):
         raise SweepError("sweep", sw, "a table")
@@ -397,15 +433,20 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
     if bad:
         k = sorted(bad)[0]
         raise SweepError(f"sweep.{k}", sw[k], "one of " + ", ".join(sorted(SWEEP_KEYS)))
+    return sw
 
-    # the swept keys: grid, zip groups, bisect
+
+def _swept_entries(data: dict[str, Any]
+                   ) -> tuple[list[tuple[str, str, tuple, str | None]], list[str]]:
+    """The swept keys as (where, key, values, dim) in file order (grid, zip groups, the
+    bisected key last, with no values), and the zip groups' dimension names."""
     grid_raw = _flatten(data.get("grid", {}), "grid")
     zip_raw = data.get("zip", [])
     if isinstance(zip_raw, dict):
         zip_raw = [zip_raw]
     if not isinstance(zip_raw, list) or not all(isinstance(z, dict) for z in zip_raw):
         raise SweepError("zip", zip_raw, "a table (or an array of tables) of paired lists")
-    entries: list[tuple[str, str, tuple, str | None]] = []  # (where, key, values, dim)
+    entries: list[tuple[str, str, tuple, str | None]] = []
     for key, v in grid_raw.items():
         _split(key)
         values, dim = expand_values(f"grid.{key}", v)
@@ -428,7 +469,6 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
                                  "zipped lists must have equal lengths")
             n = len(values)
             entries.append((f"zip{i}", key, values, dim))
-    bis = None
     if "bisect" in data:
         b = data["bisect"]
         if not isinstance(b, dict):
@@ -442,53 +482,38 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
                 raise SweepError(f"bisect.{k}", None, "given")
         _split(b["key"])
         entries.append(("bisect", b["key"], (), b.get("dim")))
-    keys = [e[1] for e in entries]
-    for k in keys:
-        if keys.count(k) > 1:
-            raise SweepError(k, None, "swept once (it appears in more than one of grid, zip, bisect)")
-    names = _dim_names([(e[1], e[3]) for e in entries])
-    all_names = names + zip_dims
-    for n in all_names:
-        if all_names.count(n) > 1:
-            raise SweepError("dim", n, "a unique dimension name", "set dim = ... to rename one")
-    grid = [Axis(k, d, v) for (w, k, v, _), d in zip(entries, names) if w == "grid"]
-    zips = []
-    for i, zdim in enumerate(zip_dims):
-        axes = tuple(Axis(k, d, v) for (w, k, v, _), d in zip(entries, names) if w == f"zip{i}")
-        zips.append(ZipGroup(zdim, axes))
-    if "bisect" in data:
-        b = data["bisect"]
-        lo, hi = _number("bisect.lo", b["lo"]), _number("bisect.hi", b["hi"])
-        if not lo < hi:
-            raise SweepError("bisect.hi", hi, f"> bisect.lo = {lo}")
-        scale = b.get("scale", "linear")
-        if scale not in ("linear", "log"):
-            raise SweepError("bisect.scale", scale, '"linear" or "log"')
-        if scale == "log" and lo <= 0:
-            raise SweepError("bisect.lo", lo, '> 0 with scale = "log"')
-        tol = _number("bisect.tol", b.get("tol", 0.0))
-        rtol = _number("bisect.rtol", b.get("rtol", 0.0))
-        if not (tol > 0 or rtol > 0) or tol < 0 or rtol < 0:
-            raise SweepError("bisect.tol", b.get("tol"), "> 0 (or bisect.rtol > 0)")
-        points = b.get("points", 1)
-        max_rounds = b.get("max_rounds", 30)
-        for k, v in (("points", points), ("max_rounds", max_rounds)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise SweepError(f"bisect.{k}", v, "an integer >= 1")
-        pred = b["predicate"]
-        if not isinstance(pred, str):
-            raise SweepError("bisect.predicate", pred, "an expression string")
-        check_predicate(pred)
-        bis = Bisect(key=b["key"], dim=names[-1], lo=lo, hi=hi, predicate=pred, tol=tol,
-                     rtol=rtol, scale=scale, points=points, max_rounds=max_rounds)
-    if not grid and not zips and bis is None:
-        raise SweepError("grid", None, "given (or zip, or bisect): nothing is swept")
-    n_points = math.prod([len(a.values) for a in grid] + [len(z) for z in zips])
-    if n_points > MAX_VALUES:
-        raise SweepError("grid", n_points, f"at most {MAX_VALUES} points (grid x zip)",
-                         " x ".join(f"{a.dim}: {len(a.values)}" for a in grid))
+    return entries, zip_dims
 
-    name = sw.get("name", path.stem if path is not None else "sweep")
+
+def _bisect(b: dict[str, Any], dim: str) -> Bisect:
+    """The ``[bisect]`` table's values checked (its keys are, by :func:`_swept_entries`)."""
+    lo, hi = _number("bisect.lo", b["lo"]), _number("bisect.hi", b["hi"])
+    if not lo < hi:
+        raise SweepError("bisect.hi", hi, f"> bisect.lo = {lo}")
+    scale = b.get("scale", "linear")
+    if scale not in ("linear", "log"):
+        raise SweepError("bisect.scale", scale, '"linear" or "log"')
+    if scale == "log" and lo <= 0:
+        raise SweepError("bisect.lo", lo, '> 0 with scale = "log"')
+    tol = _number("bisect.tol", b.get("tol", 0.0))
+    rtol = _number("bisect.rtol", b.get("rtol", 0.0))
+    if not (tol > 0 or rtol > 0) or tol < 0 or rtol < 0:
+        raise SweepError("bisect.tol", b.get("tol"), "> 0 (or bisect.rtol > 0)")
+    points = b.get("points", 1)
+    max_rounds = b.get("max_rounds", 30)
+    for k, v in (("points", points), ("max_rounds", max_rounds)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise SweepError(f"bisect.{k}", v, "an integer >= 1")
+    pred = b["predicate"]
+    if not isinstance(pred, str):
+        raise SweepError("bisect.predicate", pred, "an expression string")
+    check_predicate(pred)
+    return Bisect(key=b["key"], dim=dim, lo=lo, hi=hi, predicate=pred, tol=tol, rtol=rtol,
+                  scale=scale, points=points, max_rounds=max_rounds)
+
+
+def _run_settings(sw: dict[str, Any]) -> dict[str, Any]:
+    """The SweepSpec fields from the ``[sweep]`` table: where and how the cases run."""
     workers = sw.get("workers")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 0):
@@ -507,13 +532,11 @@ def parse(data: dict[str, Any], path: Path | None = None, text: str = "",
     for k in ("out", "scheduler", "scratch", "name"):
         if k in sw and not isinstance(sw[k], str):
             raise SweepError(f"sweep.{k}", sw[k], "a string")
-    return SweepSpec(
-        name=name, base=base, grid=grid, zips=zips, bisect=bis, path=path, base_path=base_path,
-        text=text, out=sw.get("out"), scheduler=sw.get("scheduler"),
-        workers=workers or None, retries=retries, case_timeout=timeout,
-        shared_filesystem=sw.get("shared_filesystem", False),
-        keep_trajectories=sw.get("keep_trajectories", False), analyse=sw.get("analyse", True),
-        scratch=sw.get("scratch"))
+    return dict(out=sw.get("out"), scheduler=sw.get("scheduler"), workers=workers or None,
+                retries=retries, case_timeout=timeout,
+                shared_filesystem=sw.get("shared_filesystem", False),
+                keep_trajectories=sw.get("keep_trajectories", False),
+                analyse=sw.get("analyse", True), scratch=sw.get("scratch"))
 
 
 def load(path: str | Path, overrides: list[str] | None = None) -> SweepSpec:
