@@ -87,19 +87,18 @@ def test_cli_run_and_resume(tmp_path, capsys):
 
 def test_instability_stops_with_a_reason_and_keeps_the_frames(tmp_path, monkeypatch):
     real = METHODS["reference"].advance
-    calls = {"n": 0}
+    frames = {"n": 0}  # frames written after the initial one
 
     def blow_up(state, p, nsteps):
         status = real(state, p, nsteps)
-        if nsteps > 0:
-            calls["n"] += 1
-            if calls["n"] == 4:
-                state.vel[3, 0] = np.inf
+        if nsteps > 0 and frames["n"] == 3:  # the kernel call after the third good frame
+            state.vel[3, 0] = np.inf
         return status
 
     monkeypatch.setattr(METHODS["reference"], "advance", staticmethod(blow_up))
     with pytest.raises(sf.UnstableRunError, match="non-finite.*dt") as err:
-        sf.simulate(fast_problem(), tmp_path)
+        sf.simulate(fast_problem(), tmp_path,
+                    on_frame=lambda s: frames.__setitem__("n", frames["n"] + 1))
     assert err.value.result.status == "unstable"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "unstable" and "dt" in summary["message"]

@@ -1,8 +1,9 @@
 """The ``sheetfold`` command line: run, resume, plot, animate, validate, keys.
 
-Bad input exits with status 2 and a one-line message naming the key, its value and the
-valid range; an unstable run exits with status 3 after saving what it had; Ctrl-C exits
-with 130 leaving readable outputs and a checkpoint for ``--resume``.
+Bad input (a key, an output folder, an unusable checkpoint) exits with status 2 and a
+one-line message naming it; an unstable run exits with status 3 after saving what it had;
+a write failure during a run exits with 4 naming the path; Ctrl-C, SIGTERM and SIGHUP exit
+with 130, 143 and 129 leaving readable outputs and a checkpoint for ``--resume``.
 """
 
 from __future__ import annotations
@@ -11,9 +12,11 @@ import argparse
 import importlib
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
+from .io import CheckpointError, CheckpointWarning
 from .params import ParameterError
 
 #: modules that add subcommands: each has ``register(subparsers)``
@@ -58,35 +61,101 @@ def _print_summary(summary: dict) -> None:
     print("\n".join(lines))
 
 
+#: exit status of a run stopped by a write failure (``3`` is "unstable")
+EXIT_OUTPUT_ERROR = 4
+
+
+def _existing_run(out: Path, problem) -> str | None:
+    """What ``--out`` already holds: None (no run), "same" (this configuration; it
+    stopped before completing), "completed" / "unstable" (this configuration, finished)
+    or "different" (another run: refuse unless --force).  Bad input if it is a file."""
+    from . import io
+
+    if out.exists() and not out.is_dir():
+        raise ParameterError("--out", str(out), "a folder", "it is a file; name a folder")
+    if not any((out / name).exists() for name in io.RUN_FILES):
+        return None
+    try:
+        saved = json.loads((out / io.CONFIG).read_text())
+    except (OSError, ValueError):
+        return "different"  # run files without a readable configuration: not knowably ours
+    if saved != json.loads(json.dumps(problem.as_dict())):
+        return "different"
+    try:
+        status = json.loads((out / io.SUMMARY).read_text()).get("status")
+    except (OSError, ValueError):
+        status = None
+    return status if status in ("completed", "unstable") else "same"
+
+
+def _remove_run(out: Path) -> None:
+    """Delete the files a run wrote in ``out`` (``--force``), nothing else."""
+    import shutil
+
+    from . import io
+
+    for name in io.RUN_FILES:
+        path = out / name
+        try:
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink(missing_ok=True)
+        except OSError as e:
+            raise ParameterError("--force", str(out), "a folder whose run can be removed",
+                                 f"{e.strerror or e}: {path}") from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from . import config
-    from .simulation import UnstableRunError, simulate
-    from .io import CONFIG
+    from . import config, io
+    from .simulation import UnstableRunError, simulate, stop_on_signals
 
     out = Path(args.out)
-    if args.resume:
-        if not (out / CONFIG).exists():
+    resume = args.resume
+    if resume:
+        if not (out / io.CONFIG).exists():
             raise ParameterError("--resume", str(out), "a run folder with config.json")
-        problem = config.from_saved(json.loads((out / CONFIG).read_text()))
+        problem = config.from_saved(json.loads((out / io.CONFIG).read_text()))
     else:
         if args.config is None:
             raise ParameterError("CONFIG", None, "a TOML file (or --resume DIR)")
         problem = config.load(args.config, args.set)
+        held = _existing_run(out, problem)
+        if held is not None and args.force:
+            _remove_run(out)
+        elif held == "different":
+            raise ParameterError("--out", str(out), "a folder without another run",
+                                 "it holds a run of a different configuration: add --force to "
+                                 f"replace it, or continue it with: sheetfold run --resume {out}")
+        elif held in ("completed", "unstable"):
+            print(f"sheetfold: {out} already holds this run ({held}); nothing to do (add "
+                  "--force to run it again)", file=sys.stderr)
+            return 0 if held == "completed" else 3
+        elif held == "same":
+            print(f"sheetfold: {out} holds this run, not finished: resuming it",
+                  file=sys.stderr)
+            resume = True
     if not args.quiet:
         print(f"sheetfold {__version__}: running to {out}", file=sys.stderr)
     analyse = _analyser()
     try:
-        result = simulate(problem, out, progress=not args.quiet, resume=args.resume,
-                                   analyse=analyse)
+        with stop_on_signals() as stop:
+            result = simulate(problem, out, progress=not args.quiet, resume=resume,
+                              analyse=analyse)
+            signum = stop.signum
     except UnstableRunError as e:
         print(f"sheetfold: run stopped, unstable: {e}", file=sys.stderr)
         print(f"sheetfold: the trajectory up to then is in {out}", file=sys.stderr)
         return 3
+    except io.OutputError as e:
+        print(f"sheetfold: output error: {e}; what was written before it is kept, readable, "
+              f"in {out} (resume with: sheetfold run --resume {out})", file=sys.stderr)
+        return EXIT_OUTPUT_ERROR
     if not args.quiet:
         _print_summary(result.summary)
     if result.status == "interrupted":
         print(f"sheetfold: interrupted; resume with: sheetfold run --resume {out}", file=sys.stderr)
-        return 130
+        return 128 + signum if signum else 130  # the shell's convention: 130, 143, 129
     return 0
 
 
@@ -125,6 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a key (repeatable)")
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted run in --out (or the given folder)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run --out holds (by default a different run is refused)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("keys", help="print the table of configuration keys")
@@ -138,6 +209,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"sheetfold: warning: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -145,9 +220,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.config is None:
             parser.error("run needs CONFIG or --resume with --out")
         args.out = str(Path(args.config) if args.resume else Path("runs") / Path(args.config).stem)
+    if args.command == "run" and args.resume and args.force:
+        parser.error("--force starts the run again; --resume continues it: give one")
     try:
-        return args.func(args)
-    except ParameterError as e:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", CheckpointWarning)
+            warnings.showwarning = _show_warning
+            return args.func(args)
+    except (ParameterError, CheckpointError) as e:
         print(f"sheetfold: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -10,12 +10,15 @@ checks stability, writes the frame, updates the progress bar and checkpoints.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
+import threading
 import time as _time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -102,27 +105,91 @@ def _check(s: st.State, p: np.ndarray, e: dict[str, float], stored0: float) -> s
     return None
 
 
+#: A compiled kernel call is sized to last about this long: signals are only seen
+#: between calls, so this bounds how long SIGTERM / SIGINT / SIGHUP wait.
+MAX_CALL_SECONDS = 0.2
+_FIRST_CALL_STEPS = 16  # before any timing is known
+
+
+class _StopRequest:
+    """The signal that asked the run to stop (set by the handlers of :func:`stop_on_signals`)."""
+
+    signum: int | None = None
+
+
+_STOP = _StopRequest()
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, name))
+
+
+@contextlib.contextmanager
+def stop_on_signals(signums: tuple[int, ...] = STOP_SIGNALS) -> Iterator[_StopRequest]:
+    """While active, SIGINT, SIGTERM and SIGHUP stop a run like Ctrl-C does (a checkpoint,
+    the summary with status "interrupted", outputs closed) instead of killing it.
+
+    The handler only records the signal; the run looks at it between kernel calls, so the
+    I/O is never cut half-way.  Yields the request (``.signum``: the signal seen, if any).
+    Only the main thread may install handlers; elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield _STOP
+        return
+
+    def handler(signum, frame):
+        _STOP.signum = signum
+
+    _STOP.signum = None
+    old = {sig: signal.signal(sig, handler) for sig in signums}
+    try:
+        yield _STOP
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+        _STOP.signum = None  # a later run in this process starts afresh
+
+
+def _interrupted(s: st.State) -> tuple[st.State, str, str]:
+    how = f"{signal.Signals(_STOP.signum).name} received" if _STOP.signum else "interrupted"
+    return s, "interrupted", f"{how} at t = {s.time:.6g} s; resume with --resume"
+
+
 def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: float,
            progress=None, on_frame: Callable[[st.State], None] | None = None,
            stop: Callable[[st.State], str | None] | None = None,
            checkpoint: Callable[[st.State, _Clock], None] | None = None,
            checkpoint_seconds: float = math.inf) -> tuple[st.State, str, str]:
-    """Advance to ``clock.total`` steps writing frames; returns (state, status, message)."""
+    """Advance to ``clock.total`` steps writing frames; returns (state, status, message).
+
+    Between frames the kernel is called in pieces of about :data:`MAX_CALL_SECONDS` (the
+    step count per call follows the measured time per step), so a stop request is seen
+    quickly; the kernels are deterministic and resumable, so the pieces do not change
+    the result.
+    """
     method.advance(s, p, 0)  # compile (or load from cache) outside the timed loop
     last_ckpt = _time.perf_counter()
+    per_call = _FIRST_CALL_STEPS
     try:
         while int(s.counts[st.C_STEPS]) < clock.total:
             start = _time.perf_counter()
             target = min(clock.total, clock.frames_written * clock.per_frame)
             while int(s.counts[st.C_STEPS]) < target:
+                if _STOP.signum is not None:
+                    clock.wall += _time.perf_counter() - start
+                    return _interrupted(s)
                 steps0, n0 = int(s.counts[st.C_STEPS]), s.n - int(s.counts[st.C_ASLEEP])
-                if method.advance(s, p, target - steps0) == st.FULL:
+                t0 = _time.perf_counter()
+                if method.advance(s, p, min(target - steps0, per_call)) == st.FULL:
                     s = s.grown(2 * len(s.pos))
                 elif int(s.counts[st.C_STEPS]) == steps0:
                     raise RuntimeError(f"method {method.name!r} made no progress")
+                done = int(s.counts[st.C_STEPS]) - steps0
+                if done:  # at most 4x more per call, so one slow stretch cannot run long
+                    took = max(_time.perf_counter() - t0, 1e-9)
+                    per_call = max(1, min(4 * per_call, int(MAX_CALL_SECONDS * done / took)))
                 # particles the kernel moved (asleep ones cost nothing)
                 awake = s.n - int(s.counts[st.C_ASLEEP])
-                clock.particle_steps += (int(s.counts[st.C_STEPS]) - steps0) * 0.5 * (n0 + awake)
+                clock.particle_steps += done * 0.5 * (n0 + awake)
+                sink.commit_due()
             clock.wall += _time.perf_counter() - start
             e = energy.budget(s, p, stored0)
             msg = _check(s, p, e, stored0)
@@ -143,7 +210,7 @@ def _drive(s: st.State, p: np.ndarray, method, clock: _Clock, sink, stored0: flo
                 checkpoint(s, clock)
                 last_ckpt = now
     except KeyboardInterrupt:
-        return s, "interrupted", f"interrupted at t = {s.time:.6g} s; resume with --resume"
+        return _interrupted(s)
     return s, "completed", "completed"
 
 
@@ -230,31 +297,13 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     config_json = json.dumps(problem.as_dict())
 
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        ckpt_path = out / io.CHECKPOINT
-        resuming = resume and ckpt_path.exists()
-        if resume and not resuming and (out / io.SUMMARY).exists():
-            prev = json.loads((out / io.SUMMARY).read_text())
-            if prev.get("status") == "completed":
-                raise ParameterError("--resume", str(out), "a run that has not completed",
-                                     "it already completed")
+        sink, resuming, ck = _open_outputs(problem, out, resume, len(s.pos), config_json)
         if resuming:
-            ck = io.read_checkpoint(ckpt_path)
-            if str(ck["config"]) != config_json:
-                raise ParameterError("--resume", str(out), "a run of the same configuration",
-                                     "the checkpoint was made with different parameters")
             s = st.State.from_arrays(ck)
             stored0 = float(ck["stored0"])
             clock.frames_written = int(ck["frames_written"])
             clock.particle_steps = float(ck["particle_steps"])
             clock.wall = float(ck["wall"])
-        sink = io.TrajectoryWriter(out / io.TRAJECTORY, len(s.pos), resume=resuming, attrs={
-            "sheetfold_version": __version__, "config": config_json,
-            "spacing": problem.numerics.spacing, "dt": problem.dt,
-            "gravitobending_length": problem.derived.gravitobending_length})
-        if resuming:
-            sink.truncate(clock.frames_written)
-        io.write_json_atomic(out / io.CONFIG, problem.as_dict())
     else:
         resuming = False
         sink = io.MemoryFrames()
@@ -270,6 +319,72 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
             "frames_written": np.array(c.frames_written),
             "particle_steps": np.array(c.particle_steps), "wall": np.array(c.wall)})
 
+    try:
+        return _run(problem, out, s, p, method, clock, sink, stored0, resuming, checkpoint,
+                    t_end, progress, analyse, on_frame)
+    except io.OutputError:
+        sink.abandon()  # what was committed stays as it is: readable
+        raise
+
+
+#: what a checkpoint must hold for :func:`simulate` to resume from it
+_CHECKPOINT_KEYS = ("pos", "vel", "flags", "acc", "counts", "events", "capacity", "config",
+                    "stored0", "frames_written", "particle_steps", "wall")
+
+
+def _open_outputs(problem: Problem, out: Path, resume: bool, capacity: int,
+                  config_json: str) -> tuple[io.TrajectoryWriter, bool, dict | None]:
+    """Check and open the run folder: (trajectory writer, resuming?, checkpoint arrays).
+
+    Nothing has run yet, so a folder that cannot be written is bad input
+    (:class:`ParameterError`, exit 2), as is an unusable checkpoint
+    (:class:`io.CheckpointError`).
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ParameterError("--out", str(out), "a folder that can be created",
+                             f"{e.strerror or e}: {e.filename or out}") from None
+    if not out.is_dir():
+        raise ParameterError("--out", str(out), "a folder", "it is a file")
+    resuming = resume and io.has_checkpoint(out)
+    if resume and not resuming and (out / io.SUMMARY).exists():
+        prev = json.loads((out / io.SUMMARY).read_text())
+        if prev.get("status") == "completed":
+            raise ParameterError("--resume", str(out), "a run that has not completed",
+                                 "it already completed")
+    ck = None
+    if resuming:
+        ck = io.read_checkpoint(out / io.CHECKPOINT, _CHECKPOINT_KEYS)
+        if str(ck["config"]) != config_json:
+            raise ParameterError("--resume", str(out), "a run of the same configuration",
+                                 "the checkpoint was made with different parameters")
+    try:
+        if not resuming:
+            io.remove_checkpoints(out)  # a fresh run: an old checkpoint is not of it
+        sink = io.TrajectoryWriter(out / io.TRAJECTORY, capacity, resume=resuming, attrs={
+            "sheetfold_version": __version__, "config": config_json,
+            "spacing": problem.numerics.spacing, "dt": problem.dt,
+            "gravitobending_length": problem.derived.gravitobending_length})
+        io.write_json_atomic(out / io.CONFIG, problem.as_dict())
+        if resuming:
+            frames = int(ck["frames_written"])
+            if len(sink) < frames:
+                raise io.CheckpointError(
+                    f"{out / io.TRAJECTORY} holds {len(sink)} frames, the checkpoint expects "
+                    f"{frames}: start the run again with --force")
+            sink.truncate(frames)
+            sink.flush()  # on disk too: a steady-state stop replays the frames from there
+    except io.OutputError as e:
+        raise ParameterError("--out", str(out), "a writable folder", str(e)) from None
+    return sink, resuming, ck
+
+
+def _run(problem: Problem, out: Path | None, s: st.State, p: np.ndarray, method, clock: _Clock,
+         sink, stored0: float, resuming: bool, checkpoint, t_end: float, progress: bool,
+         analyse, on_frame) -> Result:
+    """The run proper, once the outputs are open (:func:`simulate`)."""
+    run = problem.run
     if not resuming:
         sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
         clock.frames_written = 1
@@ -291,6 +406,8 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         "sheetfold_version": __version__,
         "status": status,
         "message": msg,
+        **({"signal": signal.Signals(_STOP.signum).name}
+           if status == "interrupted" and _STOP.signum else {}),
         "parameters": problem.as_dict(),
         "derived": problem.derived.as_dict(),
         "stats": _stats(s, p, clock),
