@@ -88,24 +88,6 @@ def _existing_run(out: Path, problem) -> str | None:
     return status if status in ("completed", "unstable") else "same"
 
 
-def _remove_run(out: Path) -> None:
-    """Delete the files a run wrote in ``out`` (``--force``), nothing else."""
-    import shutil
-
-    from . import io
-
-    for name in io.RUN_FILES:
-        path = out / name
-        try:
-            if path.is_dir():
-                shutil.rmtree(path)
-            else:
-                path.unlink(missing_ok=True)
-        except OSError as e:
-            raise ParameterError("--force", str(out), "a folder whose run can be removed",
-                                 f"{e.strerror or e}: {path}") from None
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     from . import config, io
     from .simulation import UnstableRunError, simulate, stop_on_signals
@@ -122,7 +104,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         problem = config.load(args.config, args.set)
         held = _existing_run(out, problem)
         if held is not None and args.force:
-            _remove_run(out)
+            try:
+                io.remove_files(out, io.RUN_FILES)
+            except io.OutputError as e:
+                raise ParameterError("--force", str(out), "a run folder that can be replaced",
+                                     str(e)) from None
         elif held == "different":
             raise ParameterError("--out", str(out), "a folder without another run",
                                  "it holds a run of a different configuration: add --force to "

@@ -41,8 +41,8 @@ import hashlib
 import json
 import os
 import shutil
-import tempfile
 import time as _time
+import uuid
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,7 +61,9 @@ CONFIG = "config.json"
 RUN_FILES = (TRAJECTORY, FRAMES, SUMMARY, CHECKPOINT, CHECKPOINT_PREV, CONFIG)
 
 #: wall seconds between trajectory commits: a kill loses at most about this much
-COMMIT_SECONDS = 2.0
+COMMIT_SECONDS = 3.0
+#: ... or this many times the last commit's wall time, if more (commits then cost <= 0.7 %)
+COMMIT_COST_FACTOR = 150.0
 #: 2: ``format_version`` and ``sha256`` entries; 1 (no version entry): before them
 CHECKPOINT_FORMAT = 2
 
@@ -100,8 +102,9 @@ def writing(path: Path | str) -> Iterator[None]:
 
 def _replace_atomic(path: Path, write) -> None:
     """``write(tmp_path)`` then rename over ``path``: readers see the old or the new file."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
+    # a fresh name, not a file made by mkstemp: HDF5 takes ~3 ms more to create a file
+    # over an existing one (measured), and a commit makes two or three
+    tmp = str(path.parent / f"{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")
     try:
         write(tmp)
         os.chmod(tmp, 0o644)
@@ -163,7 +166,6 @@ def write_checkpoint(path: Path, arrays: dict[str, np.ndarray]) -> None:
             # the current one becomes the fallback: a hard link renamed into place, so
             # both names stay valid throughout (a copy where links are not supported)
             def keep(tmp: str) -> None:
-                os.unlink(tmp)
                 try:
                     os.link(path, tmp)
                 except OSError:
@@ -220,11 +222,15 @@ def has_checkpoint(folder: Path) -> bool:
     return (folder / CHECKPOINT).exists() or (folder / CHECKPOINT_PREV).exists()
 
 
-def remove_checkpoints(folder: Path) -> None:
-    for name in (CHECKPOINT, CHECKPOINT_PREV):
+def remove_files(folder: Path, names: tuple[str, ...]) -> None:
+    """Delete these files (or folders) of a run folder, if there."""
+    for name in names:
         path = Path(folder) / name
         with writing(path):
-            path.unlink(missing_ok=True)
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink(missing_ok=True)
 
 
 # -- frames -----------------------------------------------------------------------------
@@ -271,33 +277,26 @@ class MemoryFrames:
 
 @dataclass
 class _Batch:
-    """Frames as arrays: the unit of a chunk file (and of frames not yet committed)."""
+    """Positions and velocities of consecutive frames: the content of a chunk file."""
 
-    time: np.ndarray  # (k,)
-    n: np.ndarray  # (k,)
-    positions: np.ndarray  # (k, width, 2), NaN past n
+    positions: np.ndarray  # (k, width, 2), NaN past each frame's n
     velocities: np.ndarray
-    energy: dict[str, np.ndarray]  # name -> (k,)
 
     def __len__(self) -> int:
-        return len(self.time)
+        return len(self.positions)
 
     @property
     def width(self) -> int:
         return self.positions.shape[1]
 
     @classmethod
-    def of_frames(cls, frames: list[tuple]) -> "_Batch":
-        width = max(len(f[1]) for f in frames)
+    def of_frames(cls, frames: list[tuple[np.ndarray, np.ndarray]]) -> "_Batch":
+        width = max(len(p) for p, _ in frames)
         pos = np.full((len(frames), width, 2), np.nan)
         vel = np.full((len(frames), width, 2), np.nan)
-        for k, (_, p, v, _) in enumerate(frames):
+        for k, (p, v) in enumerate(frames):
             pos[k, : len(p)], vel[k, : len(v)] = p, v
-        names = list(dict.fromkeys(name for f in frames for name in f[3]))
-        return cls(np.array([f[0] for f in frames], float),
-                   np.array([len(f[1]) for f in frames], np.int64), pos, vel,
-                   {name: np.array([f[3].get(name, np.nan) for f in frames], float)
-                    for name in names})
+        return cls(pos, vel)
 
     @classmethod
     def concat(cls, batches: list["_Batch"]) -> "_Batch":
@@ -306,29 +305,20 @@ class _Batch:
         def wide(a: np.ndarray) -> np.ndarray:
             return np.pad(a, ((0, 0), (0, width - a.shape[1]), (0, 0)), constant_values=np.nan)
 
-        names = list(dict.fromkeys(name for b in batches for name in b.energy))
-        return cls(np.concatenate([b.time for b in batches]),
-                   np.concatenate([b.n for b in batches]),
-                   np.concatenate([wide(b.positions) for b in batches]),
-                   np.concatenate([wide(b.velocities) for b in batches]),
-                   {name: np.concatenate([b.energy.get(name, np.full(len(b), np.nan))
-                                          for b in batches]) for name in names})
+        return cls(np.concatenate([wide(b.positions) for b in batches]),
+                   np.concatenate([wide(b.velocities) for b in batches]))
 
     def head(self, k: int) -> "_Batch":
-        return _Batch(self.time[:k], self.n[:k], self.positions[:k], self.velocities[:k],
-                      {name: v[:k] for name, v in self.energy.items()})
+        return _Batch(self.positions[:k], self.velocities[:k])
 
     @classmethod
-    def read(cls, f: h5py.File) -> "_Batch":
-        return cls(f["time"][:], f["n"][:], f["positions"][:], f["velocities"][:],
-                   {name: ds[:] for name, ds in f["energy"].items()})
+    def read(cls, path: Path) -> "_Batch":
+        with writing(path), h5py.File(path, "r") as f:
+            return cls(f["positions"][:], f["velocities"][:])
 
     def write(self, f: h5py.File) -> None:
-        for name in ("time", "n", "positions", "velocities"):
-            f.create_dataset(name, data=getattr(self, name))
-        g = f.create_group("energy")
-        for name, v in self.energy.items():
-            g.create_dataset(name, data=v)
+        f.create_dataset("positions", data=self.positions)
+        f.create_dataset("velocities", data=self.velocities)
 
 
 @dataclass
@@ -337,7 +327,12 @@ class _Chunk:
     start: int  # first frame
     frames: int
     width: int
-    energy: tuple[str, ...]
+    level: int = 0  # merged from MERGE chunks of the level below
+
+
+#: chunks of one level merged into one of the next: O(MERGE log_MERGE commits) chunks,
+#: and a merge every MERGE - 1 commits (each costs about a commit)
+MERGE = 4
 
 
 class TrajectoryWriter:
@@ -346,7 +341,9 @@ class TrajectoryWriter:
 
     ``append`` collects a frame; frames are committed every ``commit_seconds`` (by
     ``append`` or ``commit_due``, which the run calls between kernel calls), by ``flush``
-    and by ``close``, which writes the final self-contained file.  Every write failure is
+    and by ``close``, which writes the final self-contained file.  Positions and
+    velocities go to the chunks; the per-frame scalars (time, n, energy) are small and
+    kept in memory, written whole into each ``trajectory.h5``.  Every write failure is
     raised as an :class:`OutputError` naming the path.
     """
 
@@ -356,10 +353,14 @@ class TrajectoryWriter:
         self.dir = self.path.parent / FRAMES
         self.capacity = capacity
         self.commit_seconds = COMMIT_SECONDS if commit_seconds is None else commit_seconds
+        self._interval = self.commit_seconds  # grown by a slow commit (flush)
+        self._time: list[float] = []
+        self._n: list[int] = []
+        self._energy: dict[str, list[float]] = {}
         self._chunks: list[_Chunk] = []
         self._kept: set[str] = set()  # chunks the previous trajectory.h5 named
-        self._pending: list[tuple] = []  # frames not yet committed
-        self._base: _Batch | None = None  # frames read back on resume, not yet committed
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []  # frames not yet in a chunk
+        self._base: _Batch | None = None  # frames read back on resume, not yet in a chunk
         self._touchdowns = (np.zeros(0), np.zeros(0, np.int64))
         self._attrs = dict(attrs or {})
         self._closed = False
@@ -371,7 +372,9 @@ class TrajectoryWriter:
             try:
                 with open_for_reading(self.path) as f:
                     self._attrs = dict(f.attrs)
-                    self._base = _Batch.read(f)
+                    self._time, self._n = f["time"][:].tolist(), f["n"][:].tolist()
+                    self._energy = {k: v[:].tolist() for k, v in f["energy"].items()}
+                    self._base = _Batch(f["positions"][:], f["velocities"][:])
                     g = f["touchdowns"]
                     if "time" in g:
                         self._touchdowns = (g["time"][:], g["index"][:])
@@ -379,75 +382,90 @@ class TrajectoryWriter:
                 raise CheckpointError(f"{self.path} cannot be read to resume ({e}): start "
                                       "the run again with --force") from e
             self.capacity = max(self.capacity, self._base.width)
-        # trajectory.h5 exists from the start; a resumed file is rewritten at the first
-        # commit (until then the old one, with its chunks, stays as it was)
+        # the first frame is committed at once (trajectory.h5 then exists); a resumed file
+        # is rewritten at the first commit (until then the old one stays as it was)
         self._last_commit = -np.inf
-        if self._base is None:
-            self._write_index()
 
     def __len__(self) -> int:
-        committed = sum(c.frames for c in self._chunks)
-        return committed + (len(self._base) if self._base is not None else 0) + len(self._pending)
+        return len(self._time)
 
     def append(self, t: float, pos: np.ndarray, vel: np.ndarray, energy: dict[str, float]) -> None:
+        k = len(self._time)
         self.capacity = max(self.capacity, len(pos))
-        self._pending.append((float(t), pos.copy(), vel.copy(), dict(energy)))
+        self._time.append(float(t))
+        self._n.append(len(pos))
+        for name, value in energy.items():
+            self._energy.setdefault(name, [np.nan] * k).append(float(value))
+        for series in self._energy.values():  # a term this frame lacks (never, in a run)
+            if len(series) == k:
+                series.append(np.nan)
+        self._pending.append((pos.copy(), vel.copy()))
         self.commit_due()
 
     def commit_due(self) -> None:
         """Commit the collected frames if ``commit_seconds`` have passed since the last."""
-        if self._pending and _time.monotonic() - self._last_commit >= self.commit_seconds:
+        if self._pending and _time.monotonic() - self._last_commit >= self._interval:
             self.flush()
 
     def truncate(self, k: int) -> None:
         """Drop frames from index k on (resuming from a checkpoint taken at frame k-1)."""
-        everything = self._everything()
-        if everything is not None and len(everything) > k:
-            self._base, self._chunks, self._pending = everything.head(k), [], []
+        if len(self) <= k:
+            return
+        self._base, self._chunks, self._pending = self._everything().head(k), [], []
+        del self._time[k:], self._n[k:]
+        for series in self._energy.values():
+            del series[k:]
 
     def set_touchdowns(self, times: np.ndarray, index: np.ndarray) -> None:
         self._touchdowns = (np.asarray(times, float), np.asarray(index, np.int64))
 
     def flush(self) -> None:
         """Commit every frame collected: a new chunk file, then a new ``trajectory.h5``."""
+        if self._closed:
+            return
+        start = _time.monotonic()
         batches = ([self._base] if self._base is not None else []) + (
             [_Batch.of_frames(self._pending)] if self._pending else [])
         if batches:
+            # frames read back on resume are many: a chunk of a level above all others
+            level = 99 if self._base is not None else 0
             self._chunks.append(self._write_chunk(_Batch.concat(batches),
-                                                  sum(c.frames for c in self._chunks)))
+                                                  sum(c.frames for c in self._chunks), level))
             self._base, self._pending = None, []
             self._merge()
         self._write_index()
         self._last_commit = _time.monotonic()
+        # commits cost at most ~1 / COMMIT_COST_FACTOR of the run: on a slow disk, or
+        # with a long run's many frames, they come further apart
+        self._interval = max(self.commit_seconds,
+                             COMMIT_COST_FACTOR * (self._last_commit - start))
 
     def close(self) -> None:
         """Commit, then replace ``trajectory.h5`` by one self-contained file."""
         if self._closed:
             return
-        self.flush()
-        everything = self._everything()
-        width = max(self.capacity, everything.width if everything is not None else 0)
+        # no commit first: the final file is made from the chunks and the frames collected,
+        # and until it replaces trajectory.h5 the last commit stands
+        frames = (self._everything() if len(self) else _Batch(*[np.zeros((0, 1, 2))] * 2))
+        width = max(self._n, default=1)
+        block = min(width, 1024)
 
         def write(tmp: str) -> None:
             with h5py.File(tmp, "w") as f:
-                self._write_header(f)
-                frames = len(everything) if everything is not None else 0
-                f.create_dataset("time", data=everything.time if frames else np.zeros(0),
-                                 maxshape=(None,), chunks=(256,))
-                f.create_dataset("n", data=everything.n if frames else np.zeros(0, np.int64),
-                                 maxshape=(None,), chunks=(256,))
+                self._write_scalars(f)
                 for name in ("positions", "velocities"):
-                    ds = f.create_dataset(name, (frames, width, 2), maxshape=(None, None, 2),
-                                          dtype="f8", chunks=(1, min(width, 4096) or 1, 2),
-                                          compression="gzip", compression_opts=1,
-                                          fillvalue=np.nan)
-                    if frames:
-                        data = getattr(everything, name)
-                        ds[:, : data.shape[1]] = data
-                eg = f["energy"]
-                for name, v in (everything.energy.items() if frames else ()):
-                    eg.create_dataset(name, data=v, maxshape=(None,), chunks=(256,))
-
+                    # uncompressed (doubles hardly compress, and gzip would cost the run
+                    # several %), in blocks of particles: the NaN past each frame's n is
+                    # never written, so it takes no disk
+                    ds = f.create_dataset(name, (len(frames), width, 2), maxshape=(None, None, 2),
+                                          dtype="f8", chunks=(1, block, 2), fillvalue=np.nan)
+                    data = getattr(frames, name)
+                    # one write per run of frames that fill the same number of blocks
+                    blocks = -(-np.array(self._n, np.int64) // block)
+                    edges = np.flatnonzero(np.diff(blocks)) + 1
+                    for a, b in zip([0, *edges], [*edges, len(blocks)]):
+                        w = min(int(blocks[a]) * block, width, data.shape[1])
+                        ds[a:b, :w] = data[a:b, :w]
         with writing(self.path):
             _replace_atomic(self.path, write)
         self._closed = True
@@ -460,86 +478,83 @@ class TrajectoryWriter:
 
     # -- internals --------------------------------------------------------------------
 
-    def _everything(self) -> _Batch | None:
-        """All frames (committed, read back and collected) as one batch."""
-        parts = []
-        for c in self._chunks:
-            with writing(self.dir / c.name), h5py.File(self.dir / c.name, "r") as f:
-                parts.append(_Batch.read(f))
+    def _everything(self) -> _Batch:
+        """Every frame's positions and velocities (committed, read back, collected)."""
+        parts = [_Batch.read(self.dir / c.name) for c in self._chunks]
         if self._base is not None:
             parts.append(self._base)
         if self._pending:
             parts.append(_Batch.of_frames(self._pending))
-        return _Batch.concat(parts) if parts else None
+        return _Batch.concat(parts)
 
-    def _write_chunk(self, batch: _Batch, start: int) -> _Chunk:
+    def _write_chunk(self, batch: _Batch, start: int, level: int = 0) -> _Chunk:
         name = f"{self._seq:06d}.h5"
         self._seq += 1
         path = self.dir / name
-
-        def write(tmp: str) -> None:
-            with h5py.File(tmp, "w") as f:
-                batch.write(f)
-
         with writing(path):
-            _replace_atomic(path, write)
-        return _Chunk(name, start, len(batch), batch.width, tuple(batch.energy))
+            _replace_atomic(path, lambda tmp: _with_file(tmp, batch.write))
+        return _Chunk(name, start, len(batch), batch.width, level)
 
     def _merge(self) -> None:
-        """Merge the last two chunks while the older is at most twice the newer."""
-        while len(self._chunks) >= 2 and self._chunks[-2].frames <= 2 * self._chunks[-1].frames:
-            a, b = self._chunks[-2], self._chunks[-1]
-            parts = []
-            for c in (a, b):
-                with writing(self.dir / c.name), h5py.File(self.dir / c.name, "r") as f:
-                    parts.append(_Batch.read(f))
-            self._chunks[-2:] = [self._write_chunk(_Batch.concat(parts), a.start)]
+        """Merge the last MERGE chunks while they are of one level (like an LSM tree)."""
+        while (len(self._chunks) >= MERGE
+               and len({c.level for c in self._chunks[-MERGE:]}) == 1):
+            tail = self._chunks[-MERGE:]
+            merged = _Batch.concat([_Batch.read(self.dir / c.name) for c in tail])
+            self._chunks[-MERGE:] = [self._write_chunk(merged, tail[0].start, tail[0].level + 1)]
 
-    def _write_header(self, f: h5py.File) -> None:
+    def _write_scalars(self, f: h5py.File) -> None:
+        """Attributes, time, n, energy and touchdowns: all but positions and velocities."""
         for k, v in self._attrs.items():
             f.attrs[k] = v
-        f.create_group("energy")
+        _small(f, "time", np.array(self._time, float))
+        _small(f, "n", np.array(self._n, np.int64))
+        eg = f.create_group("energy")
+        for name, series in self._energy.items():
+            _small(eg, name, np.array(series, float))
         g = f.create_group("touchdowns")
-        g.create_dataset("time", data=self._touchdowns[0])
-        g.create_dataset("index", data=self._touchdowns[1])
+        _small(g, "time", self._touchdowns[0])
+        _small(g, "index", self._touchdowns[1])
 
     def _write_index(self) -> None:
-        """Rewrite ``trajectory.h5`` as virtual datasets over the chunks, then delete the
-        chunks neither it nor the one before named (a reader that opened the previous
-        file a moment ago can still read its chunks)."""
+        """Rewrite ``trajectory.h5``: the scalars, and positions and velocities as virtual
+        datasets over the chunks; then delete the chunks neither it nor the file before
+        named (a reader that opened the previous file a moment ago can still read them)."""
         frames = sum(c.frames for c in self._chunks)
         width = max([self.capacity] + [c.width for c in self._chunks])
-        names = list(dict.fromkeys(n for c in self._chunks for n in c.energy))
 
-        def write(tmp: str) -> None:
-            with h5py.File(tmp, "w") as f:
-                self._write_header(f)
-                shapes = {"time": ((frames,), "f8"), "n": ((frames,), "i8"),
-                          "positions": ((frames, width, 2), "f8"),
-                          "velocities": ((frames, width, 2), "f8")}
-                shapes.update({f"energy/{n}": ((frames,), "f8") for n in names})
-                for key, (shape, dtype) in shapes.items():
-                    layout = h5py.VirtualLayout(shape, dtype)
-                    for c in self._chunks:
-                        if key.startswith("energy/") and key[7:] not in c.energy:
-                            continue
-                        src_shape = (c.frames, c.width, 2) if len(shape) == 3 else (c.frames,)
-                        src = h5py.VirtualSource(f"{FRAMES}/{c.name}", key, src_shape, dtype)
-                        if len(shape) == 3:
-                            layout[c.start: c.start + c.frames, : c.width] = src
-                        else:
-                            layout[c.start: c.start + c.frames] = src
-                    f.create_virtual_dataset(key, layout,
-                                             fillvalue=0 if dtype == "i8" else np.nan)
+        def write(f: h5py.File) -> None:
+            self._write_scalars(f)
+            for key in ("positions", "velocities"):
+                layout = h5py.VirtualLayout((frames, width, 2), "f8")
+                for c in self._chunks:
+                    layout[c.start: c.start + c.frames, : c.width] = h5py.VirtualSource(
+                        f"{FRAMES}/{c.name}", key, (c.frames, c.width, 2), "f8")
+                f.create_virtual_dataset(key, layout, fillvalue=np.nan)
 
         with writing(self.path):
-            _replace_atomic(self.path, write)
+            _replace_atomic(self.path, lambda tmp: _with_file(tmp, write))
         named = {c.name for c in self._chunks}
         for p in self.dir.iterdir():
             if p.name not in named | self._kept:
                 with contextlib.suppress(OSError):
                     p.unlink()
         self._kept = named
+
+
+def _small(group: h5py.Group, name: str, data: np.ndarray) -> None:
+    """A 1-D dataset, made with h5py's low-level calls: a commit writes some 25 of them,
+    and the high-level ``create_dataset`` costs 2-4x more per dataset (measured)."""
+    space = h5py.h5s.create_simple(data.shape)
+    ds = h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(data.dtype), space)
+    if data.size:
+        ds.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(data))
+
+
+def _with_file(path: str, write) -> None:
+    """``write(f)`` into a new HDF5 file at ``path``, closed afterwards."""
+    with h5py.File(path, "w") as f:
+        write(f)
 
 
 def open_for_reading(path: Path) -> h5py.File:

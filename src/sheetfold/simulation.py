@@ -360,13 +360,16 @@ def _open_outputs(problem: Problem, out: Path, resume: bool, capacity: int,
             raise ParameterError("--resume", str(out), "a run of the same configuration",
                                  "the checkpoint was made with different parameters")
     try:
+        # config.json first: any other file in the folder is then known to be of this run
+        io.write_json_atomic(out / io.CONFIG, problem.as_dict())
         if not resuming:
-            io.remove_checkpoints(out)  # a fresh run: an old checkpoint is not of it
+            # a fresh run: an old checkpoint or summary is not of it (and would later be
+            # taken for this run's)
+            io.remove_files(out, (io.CHECKPOINT, io.CHECKPOINT_PREV, io.SUMMARY))
         sink = io.TrajectoryWriter(out / io.TRAJECTORY, capacity, resume=resuming, attrs={
             "sheetfold_version": __version__, "config": config_json,
             "spacing": problem.numerics.spacing, "dt": problem.dt,
             "gravitobending_length": problem.derived.gravitobending_length})
-        io.write_json_atomic(out / io.CONFIG, problem.as_dict())
         if resuming:
             frames = int(ck["frames_written"])
             if len(sink) < frames:
@@ -420,8 +423,10 @@ def _run(problem: Problem, out: Path | None, s: st.State, p: np.ndarray, method,
             f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
             "above the 30-degree rule: refine numerics.spacing_lc"]
     if out is not None:
-        checkpoint(s, clock)  # the last frame's state: --resume continues from here
+        # the final trajectory first, then the checkpoint (the trajectory must never hold
+        # fewer frames than the checkpoint); the checkpoint's own flush is then a no-op
         sink.close()
+        checkpoint(s, clock)  # the last frame's state: --resume continues from here
         if analyse is not None:
             summary.update(analyse(out, None, summary))
         io.write_json_atomic(out / io.SUMMARY, summary)
