@@ -271,9 +271,6 @@ class MemoryFrames:
     def close(self) -> None:
         pass
 
-    def abandon(self) -> None:
-        pass
-
 
 @dataclass
 class _Batch:
@@ -471,10 +468,6 @@ class TrajectoryWriter:
         self._closed = True
         with contextlib.suppress(OSError):  # only leftovers: the file above is complete
             shutil.rmtree(self.dir)
-
-    def abandon(self) -> None:
-        """Stop writing (after a write failure): ``trajectory.h5`` stays as last committed."""
-        self._closed = True
 
     # -- internals --------------------------------------------------------------------
 

@@ -319,12 +319,54 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
             "frames_written": np.array(c.frames_written),
             "particle_steps": np.array(c.particle_steps), "wall": np.array(c.wall)})
 
+    if not resuming:
+        sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
+        clock.frames_written = 1
+
+    bar = _progress_bar(problem, clock, t_end) if progress else None
+    stop = _steady_stop(problem, out if resuming else None) if run.until == "steady" else None
     try:
-        return _run(problem, out, s, p, method, clock, sink, stored0, resuming, checkpoint,
-                    t_end, progress, analyse, on_frame)
-    except io.OutputError:
-        sink.abandon()  # what was committed stays as it is: readable
-        raise
+        s, status, msg = _drive(s, p, method, clock, sink, stored0,
+                                progress=bar.update if bar else None, on_frame=on_frame,
+                                stop=stop,
+                                checkpoint=checkpoint if out is not None else None,
+                                checkpoint_seconds=run.checkpoint_seconds)
+    finally:
+        if bar is not None:
+            bar.close()
+    t, i = _touchdowns(s)
+    sink.set_touchdowns(t, i)
+    summary = {
+        "sheetfold_version": __version__,
+        "status": status,
+        "message": msg,
+        **({"signal": signal.Signals(_STOP.signum).name}
+           if status == "interrupted" and _STOP.signum else {}),
+        "parameters": problem.as_dict(),
+        "derived": problem.derived.as_dict(),
+        "stats": _stats(s, p, clock),
+        "energy": energy.budget(s, p, stored0),
+        "folds": {"touchdowns": int(s.counts[st.C_TOUCHDOWNS]),
+                  "touchdown_times": t.tolist(), "touchdown_particles": i.tolist()},
+    }
+    if summary["stats"]["max_bending_angle_deg"] > math.degrees(MAX_BENDING_ANGLE):
+        summary["warnings"] = [
+            f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
+            "above the 30-degree rule: refine numerics.spacing_lc"]
+    if out is not None:
+        # the final trajectory first, then the checkpoint (the trajectory must never hold
+        # fewer frames than the checkpoint); the checkpoint's own flush is then a no-op
+        sink.close()
+        checkpoint(s, clock)  # the last frame's state: --resume continues from here
+        if analyse is not None:
+            summary.update(analyse(out, None, summary))
+        io.write_json_atomic(out / io.SUMMARY, summary)
+    elif analyse is not None:
+        summary.update(analyse(None, sink, summary))
+    result = Result(status, msg, s, p, sink if out is None else None, summary, out)
+    if status == "unstable":
+        raise UnstableRunError(msg, result)
+    return result
 
 
 #: what a checkpoint must hold for :func:`simulate` to resume from it
@@ -381,61 +423,6 @@ def _open_outputs(problem: Problem, out: Path, resume: bool, capacity: int,
     except io.OutputError as e:
         raise ParameterError("--out", str(out), "a writable folder", str(e)) from None
     return sink, resuming, ck
-
-
-def _run(problem: Problem, out: Path | None, s: st.State, p: np.ndarray, method, clock: _Clock,
-         sink, stored0: float, resuming: bool, checkpoint, t_end: float, progress: bool,
-         analyse, on_frame) -> Result:
-    """The run proper, once the outputs are open (:func:`simulate`)."""
-    run = problem.run
-    if not resuming:
-        sink.append(0.0, s.pos[: s.n], s.vel[: s.n], energy.budget(s, p, stored0))
-        clock.frames_written = 1
-
-    bar = _progress_bar(problem, clock, t_end) if progress else None
-    stop = _steady_stop(problem, out if resuming else None) if run.until == "steady" else None
-    try:
-        s, status, msg = _drive(s, p, method, clock, sink, stored0,
-                                progress=bar.update if bar else None, on_frame=on_frame,
-                                stop=stop,
-                                checkpoint=checkpoint if out is not None else None,
-                                checkpoint_seconds=run.checkpoint_seconds)
-    finally:
-        if bar is not None:
-            bar.close()
-    t, i = _touchdowns(s)
-    sink.set_touchdowns(t, i)
-    summary = {
-        "sheetfold_version": __version__,
-        "status": status,
-        "message": msg,
-        **({"signal": signal.Signals(_STOP.signum).name}
-           if status == "interrupted" and _STOP.signum else {}),
-        "parameters": problem.as_dict(),
-        "derived": problem.derived.as_dict(),
-        "stats": _stats(s, p, clock),
-        "energy": energy.budget(s, p, stored0),
-        "folds": {"touchdowns": int(s.counts[st.C_TOUCHDOWNS]),
-                  "touchdown_times": t.tolist(), "touchdown_particles": i.tolist()},
-    }
-    if summary["stats"]["max_bending_angle_deg"] > math.degrees(MAX_BENDING_ANGLE):
-        summary["warnings"] = [
-            f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
-            "above the 30-degree rule: refine numerics.spacing_lc"]
-    if out is not None:
-        # the final trajectory first, then the checkpoint (the trajectory must never hold
-        # fewer frames than the checkpoint); the checkpoint's own flush is then a no-op
-        sink.close()
-        checkpoint(s, clock)  # the last frame's state: --resume continues from here
-        if analyse is not None:
-            summary.update(analyse(out, None, summary))
-        io.write_json_atomic(out / io.SUMMARY, summary)
-    elif analyse is not None:
-        summary.update(analyse(None, sink, summary))
-    result = Result(status, msg, s, p, sink if out is None else None, summary, out)
-    if status == "unstable":
-        raise UnstableRunError(msg, result)
-    return result
 
 
 def _steady_stop(problem: Problem, replay: Path | None) -> Callable[[st.State], str | None]:
