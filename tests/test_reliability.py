@@ -443,3 +443,12 @@ def test_a_write_failure_mid_run_exits_4_and_keeps_what_was_written(
     if failure != "folder vanished":  # once fixed, the run goes on to the same result
         assert main(["run", "--resume", str(out), "--quiet"]) == 0
         _assert_same_run(out, ref)
+
+
+def test_resume_with_an_unreadable_config_is_refused_with_a_message(tmp_path, capsys):
+    out = tmp_path / "run"
+    _interrupted(out)
+    (out / io.CONFIG).write_text("{not json")
+    assert main(["run", "--resume", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(out / io.CONFIG) in err and "Traceback" not in err

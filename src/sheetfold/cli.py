@@ -95,9 +95,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     resume = args.resume
     if resume:
-        if not (out / io.CONFIG).exists():
-            raise ParameterError("--resume", str(out), "a run folder with config.json")
-        problem = config.from_saved(json.loads((out / io.CONFIG).read_text()))
+        try:
+            saved = json.loads((out / io.CONFIG).read_text())
+        except FileNotFoundError:
+            raise ParameterError("--resume", str(out), "a run folder with config.json") from None
+        except (OSError, ValueError) as e:
+            raise ParameterError("--resume", str(out), "a run folder with a readable "
+                                 "config.json", f"{out / io.CONFIG}: {e}") from None
+        problem = config.from_saved(saved)
     else:
         if args.config is None:
             raise ParameterError("CONFIG", None, "a TOML file (or --resume DIR)")

@@ -5,27 +5,28 @@
 * attrs: ``sheetfold_version``, ``config`` (the resolved run as JSON), ``spacing``,
   ``dt``, ``gravitobending_length``
 * ``time`` (F,), ``n`` (F,) particle count per frame
-* ``positions``, ``velocities`` (F, capacity, 2): rows beyond ``n[f]`` are NaN
+* ``positions``, ``velocities`` (F, width, 2): rows beyond ``n[f]`` are NaN
 * ``energy/<name>`` (F,): stored terms, ledger, totals and the budget residual
 * ``touchdowns/time``, ``touchdowns/index``
 
-Kill safety.  An HDF5 file being written is not consistent on disk (flushing does not
-make it so, and a killed SWMR writer leaves the file flagged open), so no file that
-users open is ever written in place:
+Kill safety (docs/outputs.md).  An HDF5 file being written is not consistent on disk
+(flushing does not make it so, and a killed SWMR writer leaves the file flagged open), so
+no file that users open is ever written in place:
 
 * While a run goes, frames are collected in memory and, every :data:`COMMIT_SECONDS`
-  of wall time, written as a *chunk*: a small HDF5 file in ``trajectory.frames/``,
-  closed, then renamed into place.  ``trajectory.h5`` is then rewritten (to a temporary
-  file, renamed over the old one) as a small file of HDF5 *virtual datasets* that map
-  the chunks into the layout above, so plain ``h5py.File("trajectory.h5")`` reads every
-  committed frame.  Chunks are merged as they accumulate (a chunk at most half the size
-  of the one before it survives, so there are O(log frames) of them).
-* When the run ends (completed, interrupted, unstable) the chunks are merged into one
-  ordinary, self-contained ``trajectory.h5`` (gzip), again via a renamed temporary
-  file, and the folder is removed.
+  of wall time, their positions and velocities are written as a *chunk*: a new HDF5 file
+  in ``trajectory.frames/``, closed, then renamed into place.  ``trajectory.h5`` is then
+  rewritten (to a temporary file, renamed over the old one) with the per-frame scalars
+  and, for positions and velocities, HDF5 *virtual datasets* that map the chunks into
+  the layout above, so plain ``h5py.File("trajectory.h5")`` reads every committed frame.
+  Chunks are merged as they accumulate (:data:`MERGE` of one level into one of the next),
+  so there are O(log frames) of them.
+* When the run ends (completed, interrupted, unstable) the frames are written as one
+  ordinary, self-contained ``trajectory.h5``, again via a renamed temporary file, and
+  the folder is removed.
 
 A kill at any moment thus leaves a ``trajectory.h5`` that opens and holds every frame
-committed before it (at most a couple of seconds of frames are lost).  JSON files and
+committed before it (the last few seconds of frames are lost).  JSON files and
 checkpoints are likewise written to a temporary file and renamed.  Nothing is fsync'ed:
 this protects against a killed process, not against a power cut.
 
@@ -438,7 +439,7 @@ class TrajectoryWriter:
                              COMMIT_COST_FACTOR * (self._last_commit - start))
 
     def close(self) -> None:
-        """Commit, then replace ``trajectory.h5`` by one self-contained file."""
+        """Replace ``trajectory.h5`` by one self-contained file of every frame."""
         if self._closed:
             return
         # no commit first: the final file is made from the chunks and the frames collected,
@@ -454,13 +455,14 @@ class TrajectoryWriter:
                     # uncompressed (doubles hardly compress, and gzip would cost the run
                     # several %), in blocks of particles: the NaN past each frame's n is
                     # never written, so it takes no disk
-                    ds = f.create_dataset(name, (len(frames), width, 2), maxshape=(None, None, 2),
-                                          dtype="f8", chunks=(1, block, 2), fillvalue=np.nan)
+                    ds = f.create_dataset(name, (len(frames), width, 2),
+                                          maxshape=(None, None, 2), dtype="f8",
+                                          chunks=(1, block, 2), fillvalue=np.nan)
                     data = getattr(frames, name)
                     # one write per run of frames that fill the same number of blocks
                     blocks = -(-np.array(self._n, np.int64) // block)
-                    edges = np.flatnonzero(np.diff(blocks)) + 1
-                    for a, b in zip([0, *edges], [*edges, len(blocks)]):
+                    edges = [int(e) for e in np.flatnonzero(np.diff(blocks)) + 1]
+                    for a, b in zip([0, *edges], [*edges, len(blocks)]) if len(blocks) else ():
                         w = min(int(blocks[a]) * block, width, data.shape[1])
                         ds[a:b, :w] = data[a:b, :w]
         with writing(self.path):

@@ -4,8 +4,9 @@
   ``trajectory.h5``, ``summary.json`` and checkpoints to ``out`` if given.
 * :func:`integrate` runs any :class:`~sheetfold.chain.Chain` for a duration, frames in memory.
 
-Both return a :class:`Result`.  The compiled kernel runs between output frames; Python
-checks stability, writes the frame, updates the progress bar and checkpoints.
+Both return a :class:`Result`.  The compiled kernel runs between output frames (in calls
+of ~0.2 s, so that signals are seen); Python checks stability, writes the frame, updates
+the progress bar and checkpoints.
 """
 
 from __future__ import annotations
@@ -391,7 +392,10 @@ def _open_outputs(problem: Problem, out: Path, resume: bool, capacity: int,
         raise ParameterError("--out", str(out), "a folder", "it is a file")
     resuming = resume and io.has_checkpoint(out)
     if resume and not resuming and (out / io.SUMMARY).exists():
-        prev = json.loads((out / io.SUMMARY).read_text())
+        try:
+            prev = json.loads((out / io.SUMMARY).read_text())
+        except (OSError, ValueError):
+            prev = {}  # unreadable: not known to be completed, so run it
         if prev.get("status") == "completed":
             raise ParameterError("--resume", str(out), "a run that has not completed",
                                  "it already completed")
