@@ -160,3 +160,39 @@ def test_gravity_energy_gradient():
     k = gravity.Constants(mass=3.0, g=9.81, g_x=0.5, weight=3.0 * 9.81, pull=3.0 * 0.5)
     e = gravity.energy(k, pos, 2)
     assert e == pytest.approx(3.0 * (9.81 * 0.5 - 0.5 * 2.3))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_hinge_stiffness_is_the_hessian_of_the_hinge_energy(seed):
+    # The 3-particle block an implicit stage takes: the exact second derivative of
+    # k_b theta^2 / (2 a0), theta the exact turning angle.  Second central differences with
+    # h = 1e-4: truncation ~h^2 E4 ~ 1e-8 (E4 the fourth derivative), round-off
+    # ~eps E / h^2 ~ 1e-9; 1e-5 of the block's size is a bound that a missing term
+    # (theta Hess theta) exceeds by far.
+    k = bending.Constants(a0=1.3, inv_a0=1 / 1.3, k_b=0.7, c_b=0.0, paper_form=0.0)
+    pos = bent_chain(3, seed, strain=0.2)
+
+    def energy(flat):
+        r = flat.reshape(3, 2)
+        t1, t2 = r[1] - r[0], r[2] - r[1]
+        theta = math.atan2(t1[0] * t2[1] - t1[1] * t2[0], t1 @ t2)
+        return 0.5 * k.k_b * theta**2 / k.a0
+
+    flat = pos.ravel()
+    h = 1e-4
+    numeric = np.zeros((6, 6))
+    for a in range(6):
+        for b in range(6):
+            e = np.zeros(6)
+            e[a] += h
+            f = np.zeros(6)
+            f[b] += h
+            numeric[a, b] = (energy(flat + e + f) - energy(flat + e - f) - energy(flat - e + f)
+                             + energy(flat - e - f)) / (4 * h * h)
+    hess = bending.hinge_stiffness(k, pos)
+    assert np.abs(hess).max() > 0.1
+    np.testing.assert_allclose(hess, hess.T, atol=1e-12)
+    np.testing.assert_allclose(hess, numeric, atol=1e-5 * np.abs(hess).max())
+    # translations are its null space (the energy does not see them)
+    for mode in (np.tile([1.0, 0.0], 3), np.tile([0.0, 1.0], 3)):
+        np.testing.assert_allclose(hess @ mode, 0.0, atol=1e-9)

@@ -79,6 +79,8 @@ PLAUSIBLE = {
     "run.fed_length_lc": ["0.05", "0.1"], "run.fed_length": ["0.002"], "run.duration": ["1e-4"],
     "run.frames": ["1", "3"], "run.checkpoint_seconds": ["30", "0.5"],
     "run.until": ['"length"', '"steady"'], "run.steady_folds": ["2", "3"],
+    "air.density": ["0", "1.2"], "air.drag_coefficient": ["1.2", "2"],
+    "air.skin_friction": ["0", "0.005"],
 }
 assert set(PLAUSIBLE) == set(RUN_KEYS), set(RUN_KEYS) ^ set(PLAUSIBLE)
 

@@ -18,7 +18,7 @@ from sheetfold import state as st
 from sheetfold.chain import Chain
 from sheetfold.forces import contact
 from sheetfold.integrators import METHODS
-from sheetfold.integrators import implicit
+from sheetfold.integrators import stage
 from sheetfold.forces.contact import restitution_of as restitution
 from sheetfold.integrators.implicit import ImplicitMidpoint
 from sheetfold.params import FREE_CHAIN_FEED, derive
@@ -189,19 +189,19 @@ def test_contact_law_is_the_reference_law_below_the_ground():
 def _random_stage(rng, cap, lo, n):
     """A random implicit-stage system on rows lo..n-1 in the kernel's scratch layout (SPD:
     mass + a spring Laplacian-like coupling), a random active set, and its dense form."""
-    scr = np.full((cap, implicit.N_SCRATCH), np.nan)  # rows outside lo..n-1 must not be read
+    scr = np.full((cap, stage.N_SCRATCH), np.nan)  # rows outside lo..n-1 must not be read
     vel = rng.normal(size=(cap, 2))
     dt, k_c, c_n = 1e-5, 7.5e9, 2.2e3
     for i in range(lo, n):
         a = rng.normal(size=(2, 2))
         diag = a @ a.T + 3.0 * np.eye(2)
-        scr[i, [implicit._SXX, implicit._SXY, implicit._SYY]] = diag[0, 0], diag[0, 1], diag[1, 1]
-        scr[i, [implicit._BX, implicit._BY]] = rng.normal(size=2)
-        scr[i, implicit._YE] = rng.normal() * 1e-6
-        scr[i, implicit._CS] = float(rng.integers(0, 3))  # free, active, released
+        scr[i, [stage._SXX, stage._SXY, stage._SYY]] = diag[0, 0], diag[0, 1], diag[1, 1]
+        scr[i, [stage._BX, stage._BY]] = rng.normal(size=2)
+        scr[i, stage._YE] = rng.normal() * 1e-6
+        scr[i, stage._CS] = float(rng.integers(0, 3))  # free, active, released
         if i < n - 1:
             u = rng.normal(size=(2, 2))
-            scr[i, [implicit._UXX, implicit._UXY, implicit._UYX, implicit._UYY]] = u.ravel()
+            scr[i, [stage._UXX, stage._UXY, stage._UYX, stage._UYY]] = u.ravel()
     return scr, vel, dt, k_c, c_n
 
 
@@ -211,15 +211,15 @@ def _dense_solve(scr, vel, lo, n, dt, k_c, c_n):
     b = np.zeros(m)
     for i in range(lo, n):
         r = 2 * (i - lo)
-        a[r:r + 2, r:r + 2] = [[scr[i, implicit._SXX], scr[i, implicit._SXY]],
-                               [scr[i, implicit._SXY], scr[i, implicit._SYY]]]
-        b[r:r + 2] = scr[i, implicit._BX], scr[i, implicit._BY]
-        if scr[i, implicit._CS] == 1.0:  # an active contact: its spring and dashpot
+        a[r:r + 2, r:r + 2] = [[scr[i, stage._SXX], scr[i, stage._SXY]],
+                               [scr[i, stage._SXY], scr[i, stage._SYY]]]
+        b[r:r + 2] = scr[i, stage._BX], scr[i, stage._BY]
+        if scr[i, stage._CS] == 1.0:  # an active contact: its spring and dashpot
             a[r + 1, r + 1] += dt * (dt * k_c + c_n)
-            b[r + 1] += dt * (-k_c * scr[i, implicit._YE] - c_n * vel[i, 1])
+            b[r + 1] += dt * (-k_c * scr[i, stage._YE] - c_n * vel[i, 1])
         if i < n - 1:
-            u = np.array([[scr[i, implicit._UXX], scr[i, implicit._UXY]],
-                          [scr[i, implicit._UYX], scr[i, implicit._UYY]]])
+            u = np.array([[scr[i, stage._UXX], scr[i, stage._UXY]],
+                          [scr[i, stage._UYX], scr[i, stage._UYY]]])
             a[r:r + 2, r + 2:r + 4] = u
             a[r + 2:r + 4, r:r + 2] = u.T
     return np.linalg.solve(a, b).reshape(-1, 2)
@@ -235,15 +235,15 @@ def test_twisted_block_solve_matches_a_dense_solve(lo, n, k):
     cap = n + 3
     scr, vel, dt, k_c, c_n = _random_stage(rng, cap, lo, n)
     ground = (contact.Constants(k_c=k_c, c_n=c_n, damping_ratio=1.0),)
-    implicit._solve(scr, lo, k, n, lo, n - 1, dt, ground, vel)
-    w = scr[lo:n, [implicit._WX, implicit._WY]]
+    stage._solve(scr, lo, k, n, lo, n - 1, dt, ground, vel)
+    w = scr[lo:n, [stage._WX, stage._WY]]
     exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
     assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
     for first, last in [(lo, lo), (n - 1, n - 1), (k, k), (lo, n - 1), ((lo + n) // 2, n - 1)]:
         for i in {first, last}:
-            scr[i, implicit._CS] = 1.0 - scr[i, implicit._CS] if scr[i, implicit._CS] < 2 else 0.0
-        implicit._solve(scr, lo, k, n, min(first, k), max(last, k), dt, ground, vel)
-        w = scr[lo:n, [implicit._WX, implicit._WY]]
+            scr[i, stage._CS] = 1.0 - scr[i, stage._CS] if scr[i, stage._CS] < 2 else 0.0
+        stage._solve(scr, lo, k, n, min(first, k), max(last, k), dt, ground, vel)
+        w = scr[lo:n, [stage._WX, stage._WY]]
         exact = _dense_solve(scr, vel, lo, n, dt, k_c, c_n)
         assert np.allclose(w, exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
 

@@ -222,9 +222,9 @@ def _signal_on_call(monkeypatch, signum=None, at_call=0):
     real = METHODS["reference"].advance
     calls = []
 
-    def advance(state, p, nsteps):
+    def advance(state, c, model, nsteps):
         calls.append(nsteps)
-        status = real(state, p, nsteps)
+        status = real(state, c, model, nsteps)
         if signum is not None and len(calls) == at_call:
             os.kill(os.getpid(), signum)
         return status

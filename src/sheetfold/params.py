@@ -28,7 +28,7 @@ from .keys import key, nested
 
 from .forces.air import Air
 from .model import stability_limit
-from .timestep import DT_SAFETY, METHOD_NAMES, RULES, auto_dt, max_dt
+from .timestep import DT_SAFETY, METHOD_NAMES, RULES, auto_dt, max_dt  # noqa: F401 (DT_SAFETY: re-exported)
 
 #: Largest bending angle per particle the paper allows (Appendix B: gamma_0 - gamma_i < 30 deg).
 MAX_BENDING_ANGLE = math.radians(30.0)

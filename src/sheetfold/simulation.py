@@ -344,7 +344,8 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         sink.set_touchdowns(t, i)
         sink.flush()
         io.write_checkpoint(out / io.CHECKPOINT, {
-            **state.to_arrays(model.ledger_names), "config": np.array(config_json), "stored0": np.array(stored0),
+            **state.to_arrays(model.ledger_names), "config": np.array(config_json),
+            "stored0": np.array(stored0),
             "frames_written": np.array(c.frames_written),
             "particle_steps": np.array(c.particle_steps), "wall": np.array(c.wall)})
 
@@ -363,8 +364,28 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     finally:
         if bar is not None:
             bar.close()
+    sink.set_touchdowns(*_touchdowns(s))
+    summary = _summary(problem, s, c, model, clock, status, msg, stored0)
+    if out is not None:
+        # the final trajectory first, then the checkpoint (the trajectory must never hold
+        # fewer frames than the checkpoint); the checkpoint's own flush is then a no-op
+        sink.close()
+        checkpoint(s, clock)  # the last frame's state: --resume continues from here
+        if analyse is not None:
+            summary.update(analyse(out, None, summary))
+        io.write_json_atomic(out / io.SUMMARY, summary)
+    elif analyse is not None:
+        summary.update(analyse(None, sink, summary))
+    result = Result(status, msg, s, c, model, sink if out is None else None, summary, out)
+    if status == "unstable":
+        raise UnstableRunError(msg, result)
+    return result
+
+
+def _summary(problem: Problem, s: st.State, c: np.record, model: Model, clock: _Clock,
+             status: str, msg: str, stored0: float) -> dict[str, Any]:
+    """``summary.json`` of a fed-sheet run (before the fold analysis adds its entries)."""
     t, i = _touchdowns(s)
-    sink.set_touchdowns(t, i)
     summary = {
         "sheetfold_version": __version__,
         "status": status,
@@ -382,20 +403,7 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
         summary["warnings"] = [
             f"the bending angle reached {summary['stats']['max_bending_angle_deg']:.1f} deg, "
             "above the 30-degree rule: refine numerics.spacing_lc"]
-    if out is not None:
-        # the final trajectory first, then the checkpoint (the trajectory must never hold
-        # fewer frames than the checkpoint); the checkpoint's own flush is then a no-op
-        sink.close()
-        checkpoint(s, clock)  # the last frame's state: --resume continues from here
-        if analyse is not None:
-            summary.update(analyse(out, None, summary))
-        io.write_json_atomic(out / io.SUMMARY, summary)
-    elif analyse is not None:
-        summary.update(analyse(None, sink, summary))
-    result = Result(status, msg, s, c, model, sink if out is None else None, summary, out)
-    if status == "unstable":
-        raise UnstableRunError(msg, result)
-    return result
+    return summary
 
 
 #: what a checkpoint must hold for :func:`simulate` to resume from it

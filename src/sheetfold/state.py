@@ -209,8 +209,8 @@ class State(NamedTuple):
                          len(ledger_names), history_rows, controller_size)
         slots = {**_FIXED_NAMES,
                  **{name: ACC_FIXED + j for j, name in enumerate(ledger_names)}}
-        if version == 1:
-            saved = dict(zip(_V1_ACC, a["acc"]))  # older checkpoints: fewer slots
+        if "ledger_names" not in a:  # format 1: the old fixed acc layout, fewer slots
+            saved = dict(zip(_V1_ACC, a["acc"]))
         else:
             names = [*sorted(_FIXED_NAMES, key=_FIXED_NAMES.get), *map(str, a["ledger_names"])]
             fixed = np.array(a["acc"][:ACC_FIXED])
@@ -224,7 +224,7 @@ class State(NamedTuple):
         counts = np.asarray(a["counts"])
         s.counts[:len(counts)] = counts
         s.events[:] = a["events"]
-        if version >= 2:
+        if "history" in a:
             s.history[:, :s.n] = a["history"]
             s.controller[:] = a["controller"]
         return s

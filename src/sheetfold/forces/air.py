@@ -52,8 +52,8 @@ class Air:
     def __post_init__(self) -> None:
         from ..params import _non_negative
 
-        for key in ("density", "drag_coefficient", "skin_friction"):
-            object.__setattr__(self, key, _non_negative(f"air.{key}", getattr(self, key)))
+        for name in ("density", "drag_coefficient", "skin_friction"):
+            object.__setattr__(self, name, _non_negative(f"air.{name}", getattr(self, name)))
 
 
 class Constants(NamedTuple):

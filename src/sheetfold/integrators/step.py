@@ -14,7 +14,6 @@ from numba.extending import intrinsic
 
 from .. import feeding
 from ..forces import bending
-from ..forces.compose import _plus  # noqa: F401  (re-exported for the kernels' sums)
 from ..state import (A_D_NUMERICAL, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_REMOVED,
                      C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, LANDED)
 from . import sleeping

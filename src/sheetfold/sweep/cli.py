@@ -95,14 +95,29 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     # interrupts: a second one (a scheduler repeating its SIGTERM) must not break off the
     # bounded wait in which the cases save their state.
     received: list[int] = []
+    lost: list[bool] = []
 
     def on_signal(signum, frame):
-        if received:
+        if received and not lost:
             return
+        lost.clear()
         received.append(signum)
         raise KeyboardInterrupt
 
+    # An exception raised by a signal handler surfaces wherever Python happens to be; inside
+    # a finaliser or weakref callback it is only reported ("Exception ignored ...") and the
+    # interrupt is lost.  Then deliver the signal again, once that callback has returned.
+    default_hook = sys.unraisablehook
+
+    def on_unraisable(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt) and received:
+            lost.append(True)
+            signal.raise_signal(received[-1])
+            return
+        default_hook(unraisable)
+
     old = {s: signal.signal(s, on_signal) for s in STOP_SIGNALS}
+    sys.unraisablehook = on_unraisable
     try:
         if not args.quiet:
             print(f"sheetfold sweep {spec.name}: {spec.estimated_cases()} cases"
@@ -116,6 +131,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                tls={"ca_file": args.tls_ca_file, "cert": args.tls_cert,
                                     "key": args.tls_key}, guard_out=True)
     finally:
+        sys.unraisablehook = default_hook
         for s, handler in old.items():
             signal.signal(s, handler)
     print(report.text(spec.coord_names))

@@ -1,0 +1,307 @@
+"""The implicit methods' stage: its scratch layout, the block-tridiagonal system of the stiff
+forces, its twisted block Thomas solve and the contact's active set (docs/methods.md).
+
+The stage solves, for w = theta dv of every awake particle,
+
+    (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1) - lambda m v1_i
+
+with G_j = dt (dt alpha K_j + C_j) the segments' stiffness and damping blocks at the
+predictor (:func:`_build`), the active contacts' terms added on their y rows
+(:func:`_solve`), and the active set updated from each solve (:func:`_contact_changes`).
+Every force comes through the hooks of :mod:`sheetfold.forces.compose`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..forces import compose as fc
+from ..state import HELD_X, HELD_Y
+from .step import segment
+
+#: Active-set passes for the contact per step (each re-solves from the first change).
+MAX_CONTACT_PASSES = 8
+
+# scratch columns (one row per particle; segment j's data on row j)
+_WX, _WY = 0, 1  # w = theta dv
+_TH = 2  # theta of the particle (1/2 or 1); also the first kick's factor
+_CS = 3  # contact state: 0 free, 1 active, 2 released this step
+_DA, _DB, _DC = 4, 5, 6  # inverse of the eliminated diagonal block (symmetric)
+_RX, _RY = 7, 8  # eliminated right-hand side
+_UXX, _UXY, _UYX, _UYY = 9, 10, 11, 12  # off-diagonal block S_{j, j+1}
+_EX, _EY, _LEN, _TS, _TD = 13, 14, 15, 16, 17  # segment j at the predictor
+_SXX, _SXY, _SYY = 18, 19, 20  # diagonal block without contact
+_BX, _BY = 21, 22  # right-hand side without contact
+_PX, _PY = 23, 24  # predictor positions x + alpha dt v1
+_YE = 25  # contact predictor y + dt v1_y
+_KP = 26  # kappa: the first bending kick's fraction (the second kick gives 1 - kappa)
+_LEND = 27  # segment j's length at the end of the step (the next step's start)
+_ITH = 28  # 1 / theta (2 or 1: exact)
+_EXX, _EXY, _EYY, _EINV = 29, 30, 31, 32  # the eliminated diagonal block and 1/det
+_TX = 33  # (33, 34): the sheet's direction, kept for dissipative particle forces
+N_SCRATCH = 35
+
+
+# what the bending scratch holds for the current positions (:func:`_bending`)
+NOTHING, GEOMETRY, ANGLES = 0, 1, 2
+
+# rows of the bending scratch (quantity-major: each loop streams contiguous rows)
+_B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA = range(6)
+N_BENDING_ROWS = 6
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _hold(scr, i, n, x, y):
+    """Make component x and/or y of particle i an identity row and column (w = 0)."""
+    if x:
+        scr[i, _SXX] = 1.0
+        scr[i, _SXY] = 0.0
+        scr[i, _BX] = 0.0
+        if i > 0:  # column x of S_{i-1, i}
+            scr[i - 1, _UXX] = 0.0
+            scr[i - 1, _UYX] = 0.0
+        if i < n - 1:  # row x of S_{i, i+1}
+            scr[i, _UXX] = 0.0
+            scr[i, _UXY] = 0.0
+    if y:
+        scr[i, _SYY] = 1.0
+        scr[i, _SXY] = 0.0
+        scr[i, _BY] = 0.0
+        if i > 0:
+            scr[i - 1, _UXY] = 0.0
+            scr[i - 1, _UYY] = 0.0
+        if i < n - 1:
+            scr[i, _UYX] = 0.0
+            scr[i, _UYY] = 0.0
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
+def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
+    """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
+
+    Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
+    - lambda m v1_i, with G_j = dt (dt alpha K_j + C_j) at the predictor; held components
+    become identity rows and columns, and so does row lo when it is the last sleeping
+    particle (lo = awake - 1), the fixed end of the awake part.
+
+    Long on purpose: two passes over the rows (particles, then segments) whose arithmetic
+    is the stage's; cut into helpers it would pass the scratch array per particle.
+    """
+    lo = max(awake - 1, 0)
+    m = c.mass
+    pos = s.pos
+    vel = s.vel
+    for i in range(lo, n):
+        scr[i, _PX] = pos[i, 0] + alpha * dt * vel[i, 0]
+        scr[i, _PY] = pos[i, 1] + alpha * dt * vel[i, 1]
+        scr[i, _YE] = pos[i, 1] + dt * vel[i, 1]
+        d = m * scr[i, _ITH]
+        scr[i, _SXX] = d
+        scr[i, _SXY] = 0.0
+        scr[i, _SYY] = d
+        # the sheet's direction at i: its segments' unit vectors at x (the bending's)
+        tx = (bw[_B_EX, i - 1] if i > 0 else 0.0) + (bw[_B_EX, i] if i < n - 1 else 0.0)
+        ty = (bw[_B_EY, i - 1] if i > 0 else 0.0) + (bw[_B_EY, i] if i < n - 1 else 0.0)
+        fc.keep_direction(forces, scr, i, _TX, tx, ty)
+        bx, by, _ = fc.particle_impulse(forces, dt, pos[i, 0], pos[i, 1], vel[i, 0],
+                                        vel[i, 1], tx, ty)
+        scr[i, _BX] = bx - lam * m * vel[i, 0]
+        scr[i, _BY] = by - lam * m * vel[i, 1]
+    pe = scr[:, _PX:_PY + 1]
+    for j in range(lo, n - 1):
+        ex, ey, inv, sqrt_length, rate = segment(pe, vel, j)
+        tension, _ = fc.segment_tension(forces, sqrt_length, rate, s.history, j)
+        length = 1.0 / inv
+        ts = fc.spring_tension(forces, length)
+        td = tension - ts
+        if alpha != 1.0:
+            # energy-momentum form (Simo & Tarnow 1992): the tension of the mean length
+            # l_bar = (l_0 + l_1)/2 along the mid-step chord d_m, force k_a (1 - a0/l_bar) d_m.
+            # Its work over the step is exactly minus the change of k_a (l - a0)^2/2; the
+            # chord itself is shorter than l_bar by ~l (omega dt)^2/8 on a rotating segment,
+            # a spurious compression the plain midpoint rule would feel.
+            d0x = pos[j + 1, 0] - pos[j, 0]
+            d0y = pos[j + 1, 1] - pos[j, 1]
+            d1x = 2.0 * (pe[j + 1, 0] - pe[j, 0]) - d0x
+            d1y = 2.0 * (pe[j + 1, 1] - pe[j, 1]) - d0y
+            # l_0: the last step's end length while the chain is the same (the ledger's)
+            l_0 = scr[j, _LEND] if same_chain else math.sqrt(d0x * d0x + d0y * d0y)
+            l_bar = 0.5 * (l_0 + math.sqrt(d1x * d1x + d1y * d1y))
+            ts = fc.spring_tension(forces, l_bar) * length / l_bar
+            length = l_bar
+        scr[j, _EX] = ex
+        scr[j, _EY] = ey
+        scr[j, _LEN] = length
+        scr[j, _TS] = ts
+        scr[j, _TD] = td
+        k_along, kperp, c_along = fc.segment_stiffness(forces, inv)
+        g_i = dt * dt * alpha * kperp
+        g_e = dt * (dt * alpha * (k_along - kperp) + c_along)
+        gxx = g_i + g_e * ex * ex
+        gxy = g_e * ex * ey
+        gyy = g_i + g_e * ey * ey
+        scr[j, _SXX] += gxx
+        scr[j, _SXY] += gxy
+        scr[j, _SYY] += gyy
+        scr[j + 1, _SXX] += gxx
+        scr[j + 1, _SXY] += gxy
+        scr[j + 1, _SYY] += gyy
+        scr[j, _UXX] = -gxx
+        scr[j, _UXY] = -gxy
+        scr[j, _UYX] = -gxy
+        scr[j, _UYY] = -gyy
+        fx = dt * (ts + td) * ex
+        fy = dt * (ts + td) * ey
+        scr[j, _BX] += fx
+        scr[j, _BY] += fy
+        scr[j + 1, _BX] -= fx
+        scr[j + 1, _BY] -= fy
+    # held components: w = 0 (identity row and column)
+    for i in range(lo, n):
+        fl = s.flags[i]
+        if fl & (HELD_X | HELD_Y):
+            _hold(scr, i, n, fl & HELD_X, fl & HELD_Y)
+    if awake > 0:
+        _hold(scr, lo, n, True, True)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _reduce(dxx, dxy, dyy, rx, ry, pxx, pxy, pyy, p_inv, prx, pry, cxx, cxy, cyx, cyy):
+    """Eliminate an eliminated neighbour row p from a row: D -= C^T D_p^-1 C and
+    r -= C^T D_p^-1 r_p, C the coupling block (p's components x the row's).
+
+    D_p^-1 = adj(D_p) / det_p: the products with the adjugate do not wait for p's division
+    (``p_inv`` = 1 / det_p), so the chain of dependent operations from row to row is a
+    division, one multiply-add and a determinant.
+    """
+    axx = pyy * cxx - pxy * cyx  # adj(D_p) C
+    axy = pyy * cxy - pxy * cyy
+    ayx = pxx * cyx - pxy * cxx
+    ayy = pxx * cyy - pxy * cxy
+    arx = pyy * prx - pxy * pry  # adj(D_p) r_p
+    ary = pxx * pry - pxy * prx
+    return (dxx - (cxx * axx + cyx * ayx) * p_inv,
+            dxy - (cxx * axy + cyx * ayy) * p_inv,
+            dyy - (cxy * axy + cyy * ayy) * p_inv,
+            rx - (cxx * arx + cyx * ary) * p_inv,
+            ry - (cxy * arx + cyy * ary) * p_inv)
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
+def _solve(scr, lo, k, n, lo_from, hi_from, dt, forces, vel):
+    """Twisted block Thomas on rows lo..n-1: eliminate up from row lo and down from row
+    n-1 towards row k (the two chains of dependent divisions run side by side), solve row
+    k, back-substitute out from it.  Rows lo_from..k-1 and hi_from..k+1 are (re-)eliminated,
+    the others are kept (the contact's active set changed only there).
+
+    Active contacts (scratch _CS == 1) add the ground's stage stiffness, dt (dt k_c + c_n),
+    and its force at the predictor, dt (-k_c (y + dt v1_y) - c_n v1_y), to their y row.
+
+    Long on purpose: the two chains of the elimination are interleaved in one loop (that is
+    what lets their dependent divisions overlap on the core), and the back-substitution
+    follows them out from row k.
+    """
+    contact_diag = fc.ground_stage_stiffness(forces, dt)
+    last_step = max(k - lo_from, hi_from - k)
+    for step in range(last_step + 1):
+        for side in range(3):  # up chain, down chain, row k (after both)
+            if side == 0:
+                i = lo_from + step
+                if i >= k:
+                    continue
+            elif side == 1:
+                i = hi_from - step
+                if i <= k:
+                    continue
+            else:
+                if step < last_step:
+                    continue
+                i = k
+            dxx = scr[i, _SXX]
+            dxy = scr[i, _SXY]
+            dyy = scr[i, _SYY]
+            rx = scr[i, _BX]
+            ry = scr[i, _BY]
+            if scr[i, _CS] == 1.0:
+                dyy += contact_diag
+                ry += dt * fc.ground_stage_force(forces, scr[i, _YE], vel[i, 1])
+            if side != 1 and i > lo:  # from below: C = S_{i-1, i} = U_{i-1}
+                j = i - 1
+                dxx, dxy, dyy, rx, ry = _reduce(
+                    dxx, dxy, dyy, rx, ry, scr[j, _EXX], scr[j, _EXY], scr[j, _EYY],
+                    scr[j, _EINV], scr[j, _RX], scr[j, _RY],
+                    scr[j, _UXX], scr[j, _UXY], scr[j, _UYX], scr[j, _UYY])
+            if side != 0 and i < n - 1:  # from above: C = S_{i+1, i} = U_i^T
+                j = i + 1
+                dxx, dxy, dyy, rx, ry = _reduce(
+                    dxx, dxy, dyy, rx, ry, scr[j, _EXX], scr[j, _EXY], scr[j, _EYY],
+                    scr[j, _EINV], scr[j, _RX], scr[j, _RY],
+                    scr[i, _UXX], scr[i, _UYX], scr[i, _UXY], scr[i, _UYY])
+            inv = 1.0 / (dxx * dyy - dxy * dxy)
+            scr[i, _EXX] = dxx
+            scr[i, _EXY] = dxy
+            scr[i, _EYY] = dyy
+            scr[i, _EINV] = inv
+            scr[i, _DA] = dyy * inv
+            scr[i, _DB] = -dxy * inv
+            scr[i, _DC] = dxx * inv
+            scr[i, _RX] = rx
+            scr[i, _RY] = ry
+    # back-substitution: w_k, then out along both chains; (wdx, wdy) and (wux, wuy) are the
+    # w of the last row solved below and above k
+    wdx = 0.0
+    wdy = 0.0
+    wux = 0.0
+    wuy = 0.0
+    for step in range(max(k - lo, n - 1 - k) + 1):
+        for side in range(2):
+            i = k - step if side == 0 else k + step
+            if i < lo or i > n - 1 or (side == 1 and step == 0):
+                continue
+            rx = scr[i, _RX]
+            ry = scr[i, _RY]
+            if side == 0 and step > 0:  # r_i - S_{i, i+1} w_{i+1} (row k: neither)
+                rx -= scr[i, _UXX] * wdx + scr[i, _UXY] * wdy
+                ry -= scr[i, _UYX] * wdx + scr[i, _UYY] * wdy
+            elif side == 1:  # r_i - S_{i, i-1} w_{i-1}, S_{i, i-1} = U_{i-1}^T
+                j = i - 1
+                rx -= scr[j, _UXX] * wux + scr[j, _UYX] * wuy
+                ry -= scr[j, _UXY] * wux + scr[j, _UYY] * wuy
+            wx = scr[i, _DA] * rx + scr[i, _DB] * ry
+            wy = scr[i, _DB] * rx + scr[i, _DC] * ry
+            scr[i, _WX] = wx
+            scr[i, _WY] = wy
+            if side == 1 or step == 0:  # row k starts the chain above it too
+                wux = wx
+                wuy = wy
+            if side == 0:
+                wdx = wx
+                wdy = wy
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
+def _contact_changes(s, scr, awake, n, dt, forces):
+    """Update the active set from the last solve; returns the first and the last changed
+    row (n, -1: none)."""
+    first = n
+    last = -1
+    for i in range(awake, n):
+        cs = scr[i, _CS]
+        if cs == 2.0 or (s.flags[i] & HELD_Y):
+            continue
+        vy = s.vel[i, 1] + scr[i, _WY]
+        y_end = scr[i, _YE] + dt * scr[i, _WY]
+        if cs == 1.0:
+            if fc.ground_stage_force(forces, y_end, vy) <= 0.0:  # the ground would pull: release
+                scr[i, _CS] = 2.0
+                first = min(first, i)
+                last = i
+        elif y_end < 0.0:
+            scr[i, _CS] = 1.0
+            first = min(first, i)
+            last = i
+    return first, last
+
+
