@@ -359,9 +359,11 @@ def _finished(cache: Path) -> dict[str, int]:
             for d in sorted((cache / "cases").glob("*")) if is_finished(read_record(d))}
 
 
-def test_killed_driver_restarted_recomputes_no_finished_case(tmp_path):
-    """Issue #15: ``reproduce`` killed (SIGKILL, no clean-up) once some cases are finished
-    and run again recomputes none of them and completes the rest."""
+@pytest.mark.parametrize("signum", ["SIGKILL", "SIGTERM"])
+def test_killed_driver_restarted_recomputes_no_finished_case(tmp_path, signum):
+    """Issue #15: ``reproduce`` killed (SIGKILL, no clean-up; or SIGTERM, handled like
+    Ctrl-C: exit 143) once some cases are finished, run again, recomputes none of them and
+    completes the rest."""
     import os
     import signal
     import subprocess
@@ -374,15 +376,21 @@ def test_killed_driver_restarted_recomputes_no_finished_case(tmp_path):
     main = "import sys; from sheetfold.cli import main; sys.exit(main(sys.argv[1:]))"
     proc = subprocess.Popen([sys.executable, "-c", main, *args],
                             start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 240
         while not _finished(cache) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+            if signum == "SIGKILL":
+                os.killpg(proc.pid, signal.SIGKILL)
+            else:  # the driver alone, as `kill PID` does: it stops its cases itself
+                os.kill(proc.pid, signal.SIGTERM)
+        err = proc.communicate(timeout=120)[1].decode()
+    if signum == "SIGTERM" and proc.returncode != 0:  # (0: it had finished first)
+        assert proc.returncode == 143, err
+        assert "interrupted" in err and "Traceback" not in err, err
     before = _finished(cache)
     assert before, "no case finished before the kill"
     assert cli.main(args) == 0

@@ -152,7 +152,7 @@ def test_interrupted_sweep_resumes(tmp_path, signum, group):
 workers = 1
 [grid]
 "feed.froude" = [2.0, 0.2, 1.5]
-""", fed_length_lc=10.0, frames=40, extra='"run.checkpoint_seconds" = 0.2')
+""", fed_length_lc=25.0, frames=40, extra='"run.checkpoint_seconds" = 0.2')
     s = sp.load(f)
     out = tmp_path / "out"
     first, slow, last = (task_for(s, froude=v) for v in (2.0, 0.2, 1.5))

@@ -28,6 +28,7 @@ from . import state as st
 from .chain import Chain
 from .integrators import METHODS
 from .forces.air import Air
+from .interrupts import STOP_SIGNALS
 from .model import Model, Setup, build
 from .params import (FREE_CHAIN_FEED, MAX_BENDING_ANGLE, Numerics, ParameterError, Problem,
                      Sheet, derive)
@@ -124,8 +125,6 @@ class _StopRequest:
 
 
 _STOP = _StopRequest()
-STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
-                     if hasattr(signal, name))
 
 
 @contextlib.contextmanager

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__, config
+from ..interrupts import exit_status, interrupts
 from ..params import ParameterError
 from .cases import own_case_time
 from .common import DEFAULT_CACHE, DEFAULT_OUT, PRESETS, STUDY_METHOD, method_info, \
@@ -243,17 +244,30 @@ def cmd(args: argparse.Namespace) -> int:
         return 0
     t0 = time.perf_counter()
     command = _command(args)
-    for n in names:
-        doc = run_study(n, out=args.out, cache=args.cache, preset=args.preset,
-                        overrides=overrides, workers=args.workers, progress=not args.quiet,
-                        command=command, figure=not args.no_figure)
-        ri = doc["run_info"]
-        print(f"{n}: wrote {Path(args.out) / (n + '.json')} in {ri['wall_seconds']:.1f} s "
-              f"({ri['cases']} cases: {ri['cases_ran']} run, {ri['cases_skipped']} already done"
-              f"{', ' + str(ri['cases_failed']) + ' failed' if ri['cases_failed'] else ''})")
+    # SIGTERM / SIGHUP stop it as Ctrl-C does; the case cache keeps what finished, and the
+    # same command again recomputes none of it and resumes the rest from their checkpoints
+    with interrupts() as received:
+        try:
+            for n in names:
+                _run_and_report(n, args, overrides, command)
+        except KeyboardInterrupt:
+            print("reproduce: interrupted; the same command goes on from here (finished "
+                  "cases are kept, unfinished ones resume from their checkpoints)",
+                  file=sys.stderr)
+            return exit_status(received)
     print(f"reproduce: {len(names)} stud{'y' if len(names) == 1 else 'ies'} in "
           f"{time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def _run_and_report(name: str, args: argparse.Namespace, overrides, command: str) -> None:
+    doc = run_study(name, out=args.out, cache=args.cache, preset=args.preset,
+                    overrides=overrides, workers=args.workers, progress=not args.quiet,
+                    command=command, figure=not args.no_figure)
+    ri = doc["run_info"]
+    print(f"{name}: wrote {Path(args.out) / (name + '.json')} in {ri['wall_seconds']:.1f} s "
+          f"({ri['cases']} cases: {ri['cases_ran']} run, {ri['cases_skipped']} already done"
+          f"{', ' + str(ri['cases_failed']) + ' failed' if ri['cases_failed'] else ''})")
 
 
 def register(subparsers) -> None:

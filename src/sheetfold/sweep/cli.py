@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import warnings
 from pathlib import Path
 
+from ..interrupts import exit_status, interrupts
 from ..params import ParameterError
 
 HELP = """\
@@ -21,11 +21,6 @@ refused (rerun that sweep to resume it, or --force to replace it).  Results: DIR
 DIR/dataset.nc, DIR/cases/<id>/.  Exit status: 0 all cases completed, 1 some failed,
 2 bad input, 130 / 143 / 129 interrupted by SIGINT / SIGTERM / SIGHUP (rerun to resume).
 """
-
-
-#: signals that interrupt a sweep (all as Ctrl-C does)
-STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
-                     if hasattr(signal, n))
 
 
 def register(subparsers) -> None:
@@ -89,36 +84,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return _dry_run(spec, out)
     from .engine import run_sweep
 
-    # SIGTERM (kill, batch schedulers) and SIGHUP (a closed terminal or ssh session) stop the
-    # sweep as Ctrl-C does: running cases save a checkpoint, finished ones are kept, and the
-    # exit status says which signal it was (128 + its number).  Only the first signal
-    # interrupts: a second one (a scheduler repeating its SIGTERM) must not break off the
-    # bounded wait in which the cases save their state.
-    received: list[int] = []
-    lost: list[bool] = []
-
-    def on_signal(signum, frame):
-        if received and not lost:
-            return
-        lost.clear()
-        received.append(signum)
-        raise KeyboardInterrupt
-
-    # An exception raised by a signal handler surfaces wherever Python happens to be; inside
-    # a finaliser or weakref callback it is only reported ("Exception ignored ...") and the
-    # interrupt is lost.  Then deliver the signal again, once that callback has returned.
-    default_hook = sys.unraisablehook
-
-    def on_unraisable(unraisable):
-        if isinstance(unraisable.exc_value, KeyboardInterrupt) and received:
-            lost.append(True)
-            signal.raise_signal(received[-1])
-            return
-        default_hook(unraisable)
-
-    old = {s: signal.signal(s, on_signal) for s in STOP_SIGNALS}
-    sys.unraisablehook = on_unraisable
-    try:
+    with interrupts() as received:
         if not args.quiet:
             print(f"sheetfold sweep {spec.name}: {spec.estimated_cases()} cases"
                   f"{' (estimated)' if spec.bisect else ''} -> {out}", file=sys.stderr)
@@ -130,13 +96,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                progress=not args.quiet,
                                tls={"ca_file": args.tls_ca_file, "cert": args.tls_cert,
                                     "key": args.tls_key}, guard_out=True)
-    finally:
-        sys.unraisablehook = default_hook
-        for s, handler in old.items():
-            signal.signal(s, handler)
     print(report.text(spec.coord_names))
     if report.interrupted:
-        return 128 + int(received[0] if received else signal.SIGINT)
+        return exit_status(received)
     return 0 if not report.failed else 1
 
 
