@@ -160,15 +160,7 @@ def test_run_configurations_are_built_or_refused_naming_a_key(tmp_path_factory, 
     text = _toml([(f"{s}.{k}", repr(v)) for s, kv in BASE.items() for k, v in kv.items()
                   if f"{s}.{k}" not in drawn] + file_part)
     path.write_text(text)
-    sets = [f"{k}={v}" for k, v in set_part]
-    try:
-        problem = config.load(path, sets)
-    except ParameterError as e:
-        _assert_names_a_key(e, ERROR_KEYS)
-        event("refused")
-        return
-    event("accepted: 10 steps run")
-    ten_steps(problem)
+    _built_and_run_or_refused(path, [f"{k}={v}" for k, v in set_part])
 
 
 @FUZZ
@@ -182,9 +174,14 @@ def test_run_configurations_are_built_or_refused_naming_a_key(tmp_path_factory, 
 @example(set_part=[("feed.height_lc", "inf")])
 def test_set_values_alone(set_part):
     # --set without a file: every default is in play (fine a0 0.1 l_c, stiff contact)
-    sets = [f"{k}={v}" for k, v in set_part]
+    _built_and_run_or_refused(None, ["numerics.spacing_lc=0.13",
+                                     *(f"{k}={v}" for k, v in set_part)])
+
+
+def _built_and_run_or_refused(path, sets: list[str]) -> None:
+    """Load the configuration: refused naming a key, or accepted and 10 steps run."""
     try:
-        problem = config.load(None, ["numerics.spacing_lc=0.13", *sets])
+        problem = config.load(path, sets)
     except ParameterError as e:
         _assert_names_a_key(e, ERROR_KEYS)
         event("refused")
