@@ -195,6 +195,29 @@ def _checked(args: argparse.Namespace) -> tuple[list[str], list[Override]]:
     return names, overrides
 
 
+def _refuse_other_results(out: Path, names: list[str], preset: str,
+                          overrides: list[Override]) -> None:
+    """Never overwrite a result: a study's ``out/NAME.json`` made with other settings (another
+    preset, other --set values) is refused before any work (exit 2), naming the folder;
+    ``--force`` replaces it, another ``--out`` keeps both.  The same settings again rewrite
+    it from the case cache (nothing is recomputed)."""
+    for name in names:
+        path = out / f"{name}.json"
+        if not path.exists():
+            continue
+        try:
+            saved = json.loads(path.read_text()).get("settings")
+        except (OSError, ValueError):
+            saved = None  # unreadable: not a result of ours to protect
+        wanted = json.loads(json.dumps(resolve_settings(STUDIES[name], preset, overrides)))
+        if saved is not None and saved != wanted:
+            changed = sorted(k for k in set(saved) | set(wanted) if saved.get(k) != wanted.get(k))
+            raise ParameterError("--out", str(out), f"a folder without another configuration's "
+                                 f"{name}.json", f"it holds {name} with other settings "
+                                 f"({', '.join(changed)}): add --force to replace it, or give "
+                                 "another --out")
+
+
 def _print_dry_run(args: argparse.Namespace, names: list[str], overrides: list[Override]
                    ) -> None:
     total = 0.0
@@ -239,6 +262,8 @@ def cmd(args: argparse.Namespace) -> int:
         sys.stdout.write(all_tables(args.out))
         return 0
     names, overrides = _checked(args)
+    if not args.force:
+        _refuse_other_results(Path(args.out), names, args.preset, overrides)
     if args.dry_run:
         _print_dry_run(args, names, overrides)
         return 0
@@ -294,4 +319,6 @@ def register(subparsers) -> None:
                    "paper vs ours, numerics and compute time, quasistatic, convergence")
     p.add_argument("--no-figure", action="store_true", help="write the JSON only")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--force", action="store_true",
+                   help="replace results in --out made with other settings (refused without)")
     p.set_defaults(func=cmd)
