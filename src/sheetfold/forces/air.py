@@ -44,7 +44,7 @@ class Air:
     """The ``[air]`` section: still air around the sheet."""
 
     density: float = key(0.0, "kg/m^3", "air density rho_air; 0: no air (the paper), 1.2 at "
-                         "sea level (docs/architecture.md)")
+                         "sea level (docs/model.md)")
     drag_coefficient: float = key(1.2, "-", "pressure drag coefficient C_D, normal to the sheet")
     skin_friction: float = key(0.005, "-", "skin friction coefficient C_f of one face, along "
                                "the sheet")
