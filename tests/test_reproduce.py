@@ -404,22 +404,22 @@ def test_killed_driver_restarted_recomputes_no_finished_case(tmp_path, signum):
 def test_results_of_other_settings_are_not_overwritten(tmp_path, capsys):
     """Issue #15, never lose a result: ``--out`` holding a study's result made with other
     settings is refused before any work (exit 2, naming the folder and --force); the same
-    settings again, or --force, go on."""
-    from sheetfold.studies.registry import STUDIES
+    settings again go on (a dry run writes nothing and is never refused)."""
+    from sheetfold.studies import reproduce as rp
+    from sheetfold.studies.registry import ORDER, STUDIES
     from sheetfold.studies.study import resolve_settings
 
     out = tmp_path / "out"
     out.mkdir()
     quick = json.loads(json.dumps(resolve_settings(STUDIES["speed-sweep"], "quick", [])))
     (out / "speed-sweep.json").write_text(json.dumps({"settings": quick}))
-    base = ["reproduce", "speed-sweep", "--out", str(out), "--dry-run", "--quiet"]
-    assert cli.main(base + ["--preset", "quick"]) == 0  # the same settings
-    capsys.readouterr()
-    assert cli.main(base) == 2  # the full preset over the quick one's result
+    base = ["reproduce", "speed-sweep", "--out", str(out), "--cache", str(tmp_path / "cache"),
+            "--quiet"]
+    assert cli.main(base) == 2  # the full preset over the quick one's result, before work
     err = capsys.readouterr().err
     assert str(out) in err and "--force" in err
-    assert cli.main(base + ["--force"]) == 0
+    assert not (tmp_path / "cache").exists()
+    assert cli.main(base + ["--dry-run"]) == 0
+    rp._refuse_other_results(out, ["speed-sweep"], "quick", [])  # the same settings: on
     # the committed results are what the default command makes: not refused
-    from sheetfold.studies import reproduce as rp
-    from sheetfold.studies.registry import ORDER
     rp._refuse_other_results(ROOT / "results", list(ORDER), "full", [])

@@ -262,11 +262,11 @@ def cmd(args: argparse.Namespace) -> int:
         sys.stdout.write(all_tables(args.out))
         return 0
     names, overrides = _checked(args)
-    if not args.force:
-        _refuse_other_results(Path(args.out), names, args.preset, overrides)
-    if args.dry_run:
+    if args.dry_run:  # (writes nothing: no result to protect)
         _print_dry_run(args, names, overrides)
         return 0
+    if not args.force:
+        _refuse_other_results(Path(args.out), names, args.preset, overrides)
     t0 = time.perf_counter()
     command = _command(args)
     # SIGTERM / SIGHUP stop it as Ctrl-C does; the case cache keeps what finished, and the
