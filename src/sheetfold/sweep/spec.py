@@ -37,7 +37,6 @@ forms both work; a swept key replaces its alternatives in the base (sweeping
 
 from __future__ import annotations
 
-import ast
 import itertools
 import math
 import os
@@ -49,7 +48,8 @@ from typing import Any
 import numpy as np
 
 from .. import config
-from ..params import ParameterError
+from .errors import SweepError
+from .predicate import Undefined, check_predicate, evaluate  # noqa: F401 (re-exported)
 
 #: forms a swept value list may take, besides a plain list
 VALUE_FORMS = ("values", "linspace", "logspace", "range")
@@ -66,10 +66,6 @@ SWEEP_KEYS = {"name", "out", "scheduler", "workers", "retries", "case_timeout",
 TOP_KEYS = {"base", "set", "base_overrides", "sweep", "grid", "zip", "bisect"}
 BISECT_KEYS = {"key", "lo", "hi", "tol", "rtol", "scale", "predicate", "points", "max_rounds",
                "dim"}
-
-
-class SweepError(ParameterError):
-    """A bad sweep file: names the key, its value and what it must be."""
 
 
 @dataclass(frozen=True)
@@ -551,46 +547,6 @@ def load(path: str | Path, overrides: list[str] | None = None) -> SweepSpec:
     except tomllib.TOMLDecodeError as e:
         raise SweepError("sweep file", str(path), "valid TOML", str(e)) from None
     return parse(data, path.resolve(), text, overrides)
-
-
-# -- predicates ----------------------------------------------------------------------------
-
-_ALLOWED = (ast.Expression, ast.BoolOp, ast.And, ast.Or, ast.UnaryOp, ast.Not, ast.USub,
-            ast.UAdd, ast.Compare, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.In,
-            ast.NotIn, ast.BinOp, ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.Name,
-            ast.Load, ast.Constant, ast.Tuple, ast.List)
-
-
-def check_predicate(text: str) -> ast.Expression:
-    """Parse a predicate: comparisons, and/or/not, arithmetic, column names, constants."""
-    try:
-        tree = ast.parse(text, mode="eval")
-    except SyntaxError as e:
-        raise SweepError("bisect.predicate", text, "a Python-style expression", str(e)) from None
-    for node in ast.walk(tree):
-        if not isinstance(node, _ALLOWED):
-            raise SweepError("bisect.predicate", text,
-                             "an expression of column names, constants, comparisons, "
-                             "and/or/not and arithmetic", f"{type(node).__name__} not allowed")
-    return tree
-
-
-class Undefined(Exception):
-    """The predicate needs a value the case does not have (failed case, no fold analysis)."""
-
-
-def evaluate(text: str, row: dict[str, Any]) -> bool:
-    """Evaluate a predicate on a results row; :class:`Undefined` if a needed value is missing."""
-    tree = check_predicate(text)
-    env = {}
-    for n in ast.walk(tree):
-        if isinstance(n, ast.Name):
-            v = row.get(n.id)
-            if v is None or (isinstance(v, float) and math.isnan(v)) or v == "":
-                raise Undefined(n.id)
-            env[n.id] = v
-    code = compile(tree, "<predicate>", "eval")
-    return bool(eval(code, {"__builtins__": {}}, env))  # noqa: S307 - checked AST above
 
 
 def default_workers() -> int:
