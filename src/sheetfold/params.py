@@ -19,6 +19,7 @@ Nondimensional groups of Pan, Phani & Green (2020):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Callable
@@ -402,10 +403,11 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True) ->
 
     a0 = numerics.spacing
     l_c = sheet.gravitobending_length
-    model = build(Setup(sheet, numerics, a0, ground=ground, gravity=True))
-    ka = axial.constants(Setup(sheet, numerics, a0))
-    kb = bending.constants(Setup(sheet, numerics, a0))
-    kc = contact.constants(Setup(sheet, numerics, a0))
+    setup = Setup(sheet, numerics, a0, ground=ground, gravity=True)
+    model = build(setup)
+    ka, kb = model.constants(axial), model.constants(bending)
+    # the contact's constants are reported even for a chain without ground
+    kc = model.constants(contact) or contact.constants(dataclasses.replace(setup, ground=True))
     m = model.mass
     dt_stable = model.dt_limit()
     k_bend, c_bend = model.mode("across", "anywhere")
@@ -528,8 +530,9 @@ class Problem:
             raise ParameterError("numerics.dt", self.numerics.dt, f"<= {limit:.4g} s",
                                  f"{why}; use dt = \"auto\"")
 
-    @property
+    @functools.cached_property
     def derived(self) -> Derived:
+        """(Computed once: the problem is frozen, and deriving builds its model.)"""
         return derive(self.sheet, self.feed, self.numerics)
 
     @property
