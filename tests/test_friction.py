@@ -190,3 +190,25 @@ def test_the_slip_sweep_file_runs_the_valid_pairs_only():
     for p in valid:
         assert p.ground.kinetic <= p.ground.friction_static
         assert p.numerics.method == "fast" and not p.numerics.sleeping
+
+
+def test_the_fast_stage_friction_does_no_work_when_its_passes_do_not_settle():
+    """A belt as fast as the feed (U = V0, V0/sqrt(gH) = 0.1, H = 3 l_c): in the start-up
+    the sheet's end lifts off and lands again, and the fast stage's stick/slide states
+    cycle through all its passes. Where the last pass left a slide along the particle's
+    motion relative to the belt, friction did work on the sheet: its ledger went to
+    -1.9 mJ by t = 0.1 s against 0.2 mJ put in, and the run stopped as a runaway at
+    t = 0.43 s. Friction acts against the motion relative to the ground, so its ledger
+    never decreases (each frame's increment >= 0: measured >= +5e-10 J), and the kinetic
+    energy is that of implicit-euler, whose friction acts after its stage and cannot
+    overshoot (measured within 0.5 %; 10 % allowed: the two schemes differ at O(dt))."""
+    from sheetfold.validation import belt_steady
+
+    runs = {m: sf.simulate(belt_steady.problem(0.1, fed_length_lc=6.0, method=m))
+            for m in ("fast", "implicit-euler")}
+    fast = runs["fast"]
+    assert fast.status == "completed"
+    friction = np.asarray(fast.frames.energy["dissipated_friction"])
+    assert np.diff(friction).min() >= 0.0
+    kinetic = {m: np.max(r.frames.energy["kinetic"]) for m, r in runs.items()}
+    assert kinetic["fast"] == pytest.approx(kinetic["implicit-euler"], rel=0.1)

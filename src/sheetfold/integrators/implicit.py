@@ -71,9 +71,9 @@ from .stage import (MAX_CONTACT_PASSES, _WX, _WY, _TH, _CS, _EX, _EY, _LEN, _TS,
                     _YE, _KP, _LEND, _ITH, _TX, _L0, N_SCRATCH, NOTHING, GEOMETRY, ANGLES,
                     _Q_SEG, _Q_DASH, _Q_PART, _Q_MX, _Q_MY, _Q_GX, _Q_GY, _Q_FN, _Q_IMP, _Q_UNSEEN,
                     _B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA, N_BENDING_ROWS,
-                    _FS, _FF, FREE, STICK, SLIDE, _KBX, _KBY,
+                    _FS, _FF, FREE, STICK, SLIDE, AFTER, _KBX, _KBY,
                     _build, _solve, _contact_changes, _friction_changes, end_normal_force,
-                    remember_sliding,
+                    remember_sliding, after_wrong_slides,
                     friction_start, history_stiffness)
 
 
@@ -236,7 +236,13 @@ def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_ch
     last = n - 1
     for it in range(MAX_CONTACT_PASSES):
         _solve(scr, lo, k, n, min(first, k), max(last, k), dt, forces, s.vel, u)
-        if not ground or it == MAX_CONTACT_PASSES - 1:
+        if not ground:
+            break
+        if it == MAX_CONTACT_PASSES - 1:
+            if friction:  # not settled: no sliding friction along the motion
+                first, last = after_wrong_slides(s, scr, awake, n, u)
+                if last >= 0:
+                    _solve(scr, lo, k, n, min(first, k), max(last, k), dt, forces, s.vel, u)
             break
         first, last = _contact_changes(s, scr, awake, n, dt, forces)
         if friction:
@@ -334,7 +340,7 @@ def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chai
         else:
             vxn = vx1 + wx * ith
             fs = scr[i, _FS] if friction else FREE
-            applied = fs == STICK or fs == SLIDE or (f_n > 0.0 and not friction)
+            applied = fs == STICK or fs == SLIDE or (f_n > 0.0 and (not friction or fs == AFTER))
             ff = 0.0
             if fs == STICK:  # moving with the ground (the stage's w_x to round-off), held
                 ff = m * (u - vx1) / dt - fx  # by what it needs

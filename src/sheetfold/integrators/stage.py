@@ -51,7 +51,8 @@ _L0 = 36  # ... and its length at the step's start (:func:`history_terms`)
 # the contact's force on i, the velocity an impact's rebound added, and the displacement
 # the stage did not see (x: friction's, when applied after the stage)
 _Q_SEG, _Q_DASH, _Q_PART, _Q_MX, _Q_MY, _Q_GX, _Q_GY, _Q_FN, _Q_IMP, _Q_UNSEEN = range(37, 47)
-_FS = 47  # friction in the stage: FREE (none), STICK, SLIDE, SLIDE_NEW (its direction next)
+_FS = 47  # friction in the stage: FREE (none), STICK, SLIDE, SLIDE_NEW (its direction next),
+# AFTER (applied after the stage: the fallback of a step whose passes did not settle)
 _FF = 48  # the sliding friction force [N] on the x row
 _KBX, _KBY = 49, 50  # the first bending kick's impulse where the stage takes it (else 0)
 _FFP, _FTP = 51, 52  # a sliding contact's previous force and the bound it gave (NaN: none)
@@ -68,7 +69,7 @@ N_SCRATCH = 53
 FREE_CONTACT, ACTIVE, RELEASED, AT_SURFACE = 0.0, 1.0, 2.0, 3.0
 
 # friction states of a contact when the stage takes friction (:func:`_friction_changes`)
-FREE, STICK, SLIDE, SLIDE_NEW = 0.0, 1.0, 2.0, 3.0
+FREE, STICK, SLIDE, SLIDE_NEW, AFTER = 0.0, 1.0, 2.0, 3.0, 4.0
 #: A sticking particle's x row gets this multiple of its diagonal on the diagonal and the
 #: same times the stick velocity on the right: w_x is then the stick value to round-off
 #: (relative 1e-16) and the rest of the system sees it as a known value.
@@ -495,6 +496,32 @@ def _friction_changes(s, scr, awake, n, dt, forces, m, restitution, u):
         if changed:
             first = min(first, i)
             last = i
+    return first, last
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def after_wrong_slides(s, scr, awake, n, u):
+    """After the last pass of a step whose friction states did not settle: a sliding
+    contact whose force points along its end velocity relative to the ground would have
+    its friction do work on it; it takes its friction after the stage instead (AFTER:
+    backward Euler on its end velocity, which cannot overshoot). Returns the first and the
+    last such row (n, -1: none), for one more solve.
+
+    The active set can cycle (stick, slide, stick ...): on a belt at U = V0 the sheet's
+    end that lifts off and lands again did, and whichever state the last pass held was
+    the step's: in the steps where that was a slide along the motion, friction put 1.9 mJ
+    into a sheet that had been given 0.2 mJ, and the run ran away (measured; the outcome
+    depended on MAX_CONTACT_PASSES: 8 and 20 ran away, 12 and 60 did not)."""
+    first = n
+    last = -1
+    for i in range(awake, n):
+        if scr[i, _FS] == SLIDE:
+            v_rel = s.vel[i, 0] + scr[i, _WX] * scr[i, _ITH] - u
+            if scr[i, _FF] * v_rel > 0.0:
+                scr[i, _FS] = AFTER
+                scr[i, _FF] = 0.0
+                first = min(first, i)
+                last = i
     return first, last
 
 
