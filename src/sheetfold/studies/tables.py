@@ -178,6 +178,33 @@ def convergence_table(folder: Path | str = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def phase_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The phase-diagram study's V_c three ways per viscosity: the morphology bisection,
+    the speed sweep's l_f(V0) curve crossing the paper's l_fc (how the paper reads V_c off
+    Fig. 6) and Eq. 16, each against Eq. 16 with the paper's l_fc."""
+    path = Path(folder) / "phase-diagram.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+
+    def cell(v, ref):
+        if v is None:
+            return "-"
+        return f"{v:.3f}" + ("" if not ref else f" ({100 * (v / ref - 1):+.1f} %)")
+
+    lines = ["| mu/mu_* | V_c/sqrt(gH): morphology bisection (bracket) | l_f(V0) crosses "
+             "l_fc = 4.65 l_c | Eq. 16, paper's l_fc | Eq. 16, our l_fc |",
+             "|---|---|---|---|---|"]
+    for r in doc.get("rows", []):
+        eq16 = r["critical_froude_eq16"]
+        lo, hi = r["bracket"]
+        lines.append(f"| {r['viscosity_ratio']:g} | {cell(r['critical_froude_sim'], eq16)} "
+                     f"[{lo:.3f}, {hi:.3f}] | "
+                     f"{cell(r['critical_froude_from_speed_curve'], eq16)} | {cell(eq16, None)} | "
+                     f"{cell(r['critical_froude_eq16_our_lfc'], eq16)} |")
+    return "\n".join(lines) + "\n"
+
+
 def viscosity_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The viscosity study: one line per row of its JSON (a family's realisations pooled)."""
     path = Path(folder) / "viscosity.json"
@@ -207,5 +234,5 @@ def viscosity_table(folder: Path | str = DEFAULT_OUT) -> str:
 def all_tables(folder: Path | str = DEFAULT_OUT) -> str:
     """Every table, each followed by a blank line (those of studies not run left out)."""
     tables = (comparison_table(folder), numerics_table(folder), quasistatic_table(folder),
-              convergence_table(folder), viscosity_table(folder))
+              phase_table(folder), convergence_table(folder), viscosity_table(folder))
     return "".join(t + "\n" for t in tables if t)
