@@ -66,6 +66,37 @@ def test_tangent_from_feed_and_touchdown_on_known_curves():
     assert bs.touchdown_x(pos, 0.0) == pytest.approx(1.0, abs=1e-4)
 
 
+
+def test_the_touchdown_level_is_measured_alike_on_the_theory_and_on_particles():
+    # at_level(theory, 0) is the true touchdown (x(0), L) exactly; at the frames' level the
+    # tangential approach puts it 0.3-0.5 l_c upstream (measured at T0 = 0, H = 3: 0.38 l_c
+    # in x), which a comparison of a frame's touchdown with x(0) would count as error.
+    # The theory's own curve read as particles (2001 nodes, 2e-3 l_c apart) gives the same
+    # offset as at_level (linear interpolation on both: 1e-9) and the same hanging length
+    # to the chords' shortfall on the arc, L (kappa ds)^2 / 24 ~ 7e-7 at kappa ~ 1 / l_c.
+    e = bs.heavy_elastica(3.0, 0.0, 0.0)
+    assert bs.at_level(e, 0.0) == pytest.approx((e.touchdown_offset, e.length), abs=1e-12)
+    x, length = bs.at_level(e, bs.TOUCH_LEVEL_LC)
+    assert 0.2 < e.touchdown_offset - x < 0.6 and 0.2 < e.length - length < 0.6
+    pos = np.column_stack([e.x, e.y])  # from the touchdown up: the top particle is last
+    assert bs.touchdown_x(pos, bs.TOUCH_LEVEL_LC) == pytest.approx(x, abs=1e-9)
+    assert bs.hanging_length(pos, (0.0, 3.0), bs.TOUCH_LEVEL_LC) == pytest.approx(
+        length, abs=1e-6)
+
+
+def test_the_stationary_family_needs_a_least_length_of_hanging_sheet():
+    # Followed into compression the family turns back in hanging length before it ends:
+    # its member of least hanging length has longer members on both sides (a limit point,
+    # where stationary shapes are at best marginally stable), and it lies in compression
+    # of about B / l_c^2 (docs/ground.md).  Every member needs more sheet than the straight
+    # drop H.
+    end = bs.family_end(3.0)
+    assert -1.2 < end.effective_tension < -0.5 and end.hanging_length > 3.0
+    for side in (-0.05, 0.05):
+        other = bs.heavy_elastica(3.0, end.effective_tension + side, 0.0)
+        assert bs.at_level(other, bs.TOUCH_LEVEL_LC)[1] > end.hanging_length
+
+
 @pytest.mark.slow
 def test_the_u_equals_v0_row_reports_the_laid_sheet_and_the_shape():
     # U = V0 lays one layer (laid contour per belt length 1 within 1e-3: the sheet lies
@@ -75,3 +106,9 @@ def test_the_u_equals_v0_row_reports_the_laid_sheet_and_the_shape():
     assert row["laid_ratio_sim"] == pytest.approx(1.0, abs=1e-3)
     assert row["stationary"] == (row["theta_change_rad"] < bs.STATIONARY_RAD)
     assert math.isfinite(row["laid_tension"]) and math.isfinite(row["touchdown_offset_sim_lc"])
+    # the hanging length to the touchdown level exceeds the drop H = 3 l_c and the
+    # horizontal run to the touchdown, both measured on the same frames (their difference is
+    # the measured shape's, docs/ground.md), and the family's end is the one at H = 3 l_c
+    assert row["hanging_length_sim_lc"] >= math.hypot(3.0 - bs.TOUCH_LEVEL_LC,
+                                                      row["touchdown_offset_sim_lc"]) - 1e-9
+    assert row["family_end_hanging_length_lc"] == pytest.approx(bs.family_end(3.0).hanging_length)

@@ -20,7 +20,9 @@ side), and ``R`` is the belt's point reaction there.  Boundary conditions: at th
 touchdown y = 0, psi = pi (the sheet leaves the belt along it), kappa = 0 (the flat laid
 sheet carries no moment); at the feed (clamped, pointing down) x = 0, y = H, psi = pi / 2.
 Four equations, two unknown parameters (R and the hanging length L), six conditions;
-solved with scipy's ``solve_bvp`` on s = L sigma.  The touchdown offset is x(0).
+solved with scipy's ``solve_bvp`` on s = L sigma.  The touchdown offset is x(0); compared
+with a frame, the theory is read where it first comes down to the frames' touchdown level
+(:func:`at_level`), which the tangential approach puts 0.3-0.5 l_c upstream of x(0).
 """
 
 from __future__ import annotations
@@ -90,37 +92,105 @@ def heavy_elastica(height_lc: float, laid_tension: float, tension_shift: float,
     straight hanging part is a good first guess) in steps of at most ``STEP``, each solved
     from the previous solution.  Raises RuntimeError if a step does not converge.
     """
-    from scipy.integrate import solve_bvp
-
     target = laid_tension - tension_shift
     steps = max(1, math.ceil(abs(target - START_EFFECTIVE) / STEP))
+    for shape in _family(height_lc, np.linspace(START_EFFECTIVE, target, steps + 1),
+                         tension_shift, nodes, tol):
+        pass
+    return shape
+
+
+def _family(height_lc: float, effective: np.ndarray, tension_shift: float, nodes: int = 400,
+            tol: float = 1e-8):
+    """The stationary shapes at the effective tensions ``effective`` (in continuation
+    order, each solved from the one before), as :class:`Elastica`; raises RuntimeError at
+    the first that does not converge."""
+    from scipy.integrate import solve_bvp
+
     sigma = np.linspace(0.0, 1.0, nodes)
     q, p = _guess(height_lc, 1.0, sigma)
-    for effective in np.linspace(START_EFFECTIVE, target, steps + 1):
-        sol = solve_bvp(_rhs(effective), _bc(height_lc), sigma, q, p, tol=tol,
-                        max_nodes=100000)
+    fine = np.linspace(0.0, 1.0, 2001)
+    for t0 in effective:
+        sol = solve_bvp(_rhs(t0), _bc(height_lc), sigma, q, p, tol=tol, max_nodes=100000)
         if not sol.success:
-            raise RuntimeError(f"heavy elastica at T_laid - V0^2/(g l_c) = {effective:.4g}: "
+            raise RuntimeError(f"heavy elastica at T_laid - V0^2/(g l_c) = {t0:.4g}: "
                                f"{sol.message}")
         sigma, q, p = sol.x, sol.y, sol.p
-    reaction, length = sol.p
-    fine = np.linspace(0.0, 1.0, 2001)
-    x, y, psi, _ = sol.sol(fine)
-    return Elastica(float(x[0]), float(length), -float(reaction), tension_shift,
-                    length * fine, x, y, psi)
+        reaction, length = sol.p
+        x, y, psi, _ = sol.sol(fine)
+        yield Elastica(float(x[0]), float(length), -float(reaction), tension_shift,
+                       length * fine, x, y, psi)
+
+
+class FamilyEnd(NamedTuple):
+    """The compressive end of the stationary family, where it needs the least sheet."""
+
+    effective_tension: float  #: T_laid - V0^2/(g l_c) there (rho A g l_c)
+    hanging_length: float  #: feed to the touchdown level (l_c), the family's least
+    touchdown_offset: float  #: x at the touchdown level there (l_c)
+
+
+def family_end(height_lc: float, level: float = 0.01, step: float = 0.05) -> FamilyEnd:
+    """Follow the family down in effective tension from ``START_EFFECTIVE`` in steps of
+    ``step`` until it ends (the continuation stops converging) and return its member of
+    least hanging length, measured to ``level`` as the simulation's frames are.  The
+    shapes depend on T_laid - V0^2/(g l_c) alone, so this holds at every V0."""
+    tensions = np.arange(START_EFFECTIVE, -10.0, -step)
+    best = None
+    try:
+        for t0, shape in zip(tensions, _family(height_lc, tensions, 0.0)):
+            x, length = at_level(shape, level)
+            if best is None or length < best.hanging_length:
+                best = FamilyEnd(float(t0), length, x)
+    except RuntimeError:  # the family's end
+        pass
+    return best
+
+
+def _arc_from_feed(pos: np.ndarray, feed: tuple[float, float]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The particles from the top one down, and each one's arc length from the feed point
+    (the top particle's distance from it plus the sheet's length down to the particle)."""
+    top_down = pos[::-1]
+    step = np.diff(top_down, axis=0)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])
+    arc += math.hypot(top_down[0, 0] - feed[0], top_down[0, 1] - feed[1])
+    return top_down, arc
 
 
 def tangent_from_feed(pos: np.ndarray, feed: tuple[float, float], grid: np.ndarray
                       ) -> np.ndarray:
     """The sheet's tangent angle (from +x, towards the feed) against arc length from the
-    feed point, interpolated on ``grid`` (m): s of a particle is the top particle's distance
-    from the feed point plus the arc length up to it."""
-    top_down = pos[::-1]
+    feed point, interpolated on ``grid`` (m)."""
+    top_down, arc = _arc_from_feed(pos, feed)
     step = np.diff(top_down, axis=0)
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])
-    arc += math.hypot(top_down[0, 0] - feed[0], top_down[0, 1] - feed[1])
     angle = np.unwrap(np.arctan2(-step[:, 1], -step[:, 0]))
     return np.interp(grid, 0.5 * (arc[1:] + arc[:-1]), angle)
+
+
+def hanging_length(pos: np.ndarray, feed: tuple[float, float], level: float) -> float:
+    """Arc length of the sheet from the feed point down to where it first reaches
+    ``level`` (interpolated as :func:`touchdown_x`); NaN if it does not."""
+    top_down, arc = _arc_from_feed(pos, feed)
+    below = np.nonzero(top_down[:, 1] <= level)[0]
+    if not len(below) or below[0] == 0:
+        return math.nan
+    j = below[0]
+    y0, y1 = top_down[j - 1, 1], top_down[j, 1]
+    return float(arc[j - 1] + (arc[j] - arc[j - 1]) * (y0 - level) / (y0 - y1))
+
+
+def at_level(theory: Elastica, level: float) -> tuple[float, float]:
+    """The theory's (x, hanging length from the feed) where its sheet, followed down from
+    the feed, first comes down to ``level`` (l_c): the touchdown as the simulation's frames
+    are measured (:data:`TOUCH_LEVEL_LC`).  The sheet leaves the belt tangentially, so
+    this lies well upstream of the true touchdown x(0): 0.3 to 0.5 l_c at 0.01 l_c."""
+    y, n = theory.y, len(theory.y)
+    k = n - 1 - int(np.nonzero(y[::-1] <= level)[0][0])  # first node at or below, from the feed
+    f = (y[k + 1] - level) / (y[k + 1] - y[k])  # from node k + 1 (above) towards k
+    s = theory.s[k + 1] + f * (theory.s[k] - theory.s[k + 1])
+    x = theory.x[k + 1] + f * (theory.x[k] - theory.x[k + 1])
+    return float(x), float(theory.length - s)
 
 
 def touchdown_x(pos: np.ndarray, level: float) -> float:
@@ -182,8 +252,11 @@ def steady_row(froude: float, height_lc: float = 3.0, fed_length_lc: float = 40.
                spacing_lc: float = 0.125) -> dict:
     """The U = V0 row of ``sheetfold validate belt``: is the shape stationary, and how do
     the touchdown offset and the shape compare with the heavy elastica at the laid tension
-    measured?  Measured over the run's last l_c / V0 (the laid tension and the offset
-    averaged over those frames; the shape is the last frame's)."""
+    measured?  Measured over the run's last l_c / V0 (the laid tension, the offset and the
+    hanging length averaged over those frames; the shape is the last frame's).  Offsets
+    and hanging lengths, simulated and theoretical alike, are taken where the sheet first
+    comes down to ``TOUCH_LEVEL_LC`` (:func:`at_level`); the row also has the family's
+    compressive end (:func:`family_end`), the stationary shape needing the least sheet."""
     from ..simulation import simulate
 
     p = problem(froude, height_lc, spacing_lc, fed_length_lc)
@@ -196,6 +269,9 @@ def steady_row(froude: float, height_lc: float = 3.0, fed_length_lc: float = 40.
     change = float(np.abs(last[1] - last[0]).max())
     seen = [measure_frame(p, frames.positions[k], frames.velocities[k])
             for k in range(-1 - lag, 0)]
+    hanging = [hanging_length(frames.positions[k], (0.0, h), TOUCH_LEVEL_LC * l_c) / l_c
+               for k in range(-1 - lag, 0)]
+    end = family_end(height_lc, TOUCH_LEVEL_LC)
     tension = float(np.mean([m["laid_tension"] for m in seen]))
     offset = float(np.mean([m["touchdown_offset_lc"] for m in seen]))
     shift = v0 * v0 / (p.sheet.gravity * l_c)
@@ -206,13 +282,20 @@ def steady_row(froude: float, height_lc: float = 3.0, fed_length_lc: float = 40.
                np.std([m["laid_tension"] for m in seen])),
            "tension_shift": shift, "touchdown_offset_sim_lc": offset,
            "touchdown_offset_sim_std_lc": float(
-               np.std([m["touchdown_offset_lc"] for m in seen]))}
+               np.std([m["touchdown_offset_lc"] for m in seen])),
+           "hanging_length_sim_lc": float(np.mean(hanging)),
+           "hanging_length_sim_std_lc": float(np.std(hanging)),
+           "family_end_effective_tension": end.effective_tension,
+           "family_end_hanging_length_lc": end.hanging_length,
+           "family_end_touchdown_offset_lc": end.touchdown_offset}
     try:
         theory = heavy_elastica(height_lc, tension, shift)
     except RuntimeError as e:  # no stationary shape at this tension
         row.update(touchdown_offset_theory_lc=None, shape_error_lc=None, theory=str(e))
     else:
-        row.update(touchdown_offset_theory_lc=theory.touchdown_offset,
+        offset_theory, hanging_theory = at_level(theory, TOUCH_LEVEL_LC)
+        row.update(touchdown_offset_theory_lc=offset_theory,
+                   hanging_length_theory_lc=hanging_theory,
                    shape_error_lc=shape_error(frames.positions[-1] / l_c, theory))
     row["ok"] = bool(row["stationary"] and row["shape_error_lc"] is not None
                      and abs(offset - row["touchdown_offset_theory_lc"]) <= OFFSET_TOL_LC
