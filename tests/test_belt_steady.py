@@ -112,3 +112,66 @@ def test_the_u_equals_v0_row_reports_the_laid_sheet_and_the_shape():
     assert row["hanging_length_sim_lc"] >= math.hypot(3.0 - bs.TOUCH_LEVEL_LC,
                                                       row["touchdown_offset_sim_lc"]) - 1e-9
     assert row["family_end_hanging_length_lc"] == pytest.approx(bs.family_end(3.0).hanging_length)
+
+
+def _family_problem(froude: float = 0.1):
+    import dataclasses
+
+    p = bs.problem(froude, 3.0, 0.125, 10.0)
+    num = p.numerics
+    return p.replace(numerics=dataclasses.replace(
+        num, options=dataclasses.replace(num.options, ramp_length_lc=0.0)))
+
+
+def test_a_start_on_the_stationary_shape_lies_on_it_and_flows_along_it():
+    # start_on: the held particles hang from the feed point a0 apart moving at (0, -V0)
+    # (feeding.check_start_shape accepts it), every particle lies on the theory's curve or
+    # on the belt (the held ones aside: on the feed line), every segment is a0 stretched by the theory's tension there
+    # (strains ~1e-6: the chords to 1e-9 relative), every hanging particle moves at V0 and
+    # the laid ones at the belt's speed
+    from sheetfold.feeding import check_start_shape
+
+    p = _family_problem()
+    l_c, a0 = p.derived.gravitobending_length, p.numerics.spacing
+    e = bs.heavy_elastica(3.0, 1.0, p.feed.speed ** 2 / (p.sheet.gravity * l_c))
+    pos, vel = bs.start_on(p, e, 1.0, 8.0)
+    check_start_shape(p, pos, vel)
+    seg = np.hypot(*np.diff(pos, axis=0).T) / a0 - 1.0
+    weight = p.sheet.mass_per_length * p.sheet.gravity * l_c
+    laid_strain = 1.0 * weight / (p.derived.axial_stiffness * a0)
+    assert seg.max() < 1e-5 and seg.min() > 0.0  # stretched: the sheet is in tension
+    assert seg[0] == pytest.approx(laid_strain, rel=1e-3)  # the far laid segment: T_laid
+    curve = np.column_stack([e.x, e.y])
+    hanging = pos[:-2][pos[:-2, 1] > 0.0] / l_c  # not the two held (on the feed line)
+    gaps = np.hypot(*(hanging[:, None, :] - curve[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    assert gaps.max() < 1.5e-3  # nodes 2.1e-3 l_c apart: at most half that from one
+    speed = np.hypot(*vel.T)
+    assert np.allclose(speed, p.feed.speed, rtol=1e-12)
+    laid = pos[:, 1] <= 0.0
+    assert np.all(vel[laid] == [p.ground.belt_speed, 0.0]) and laid.sum() >= 8.0 * l_c / a0
+
+
+def test_a_start_shape_that_does_not_fit_the_feed_is_refused():
+    from sheetfold.feeding import check_start_shape
+
+    p = _family_problem()
+    e = bs.heavy_elastica(3.0, 0.03, 0.03)
+    pos, vel = bs.start_on(p, e, 0.03, 8.0)
+    with pytest.raises(ValueError, match="spacing"):
+        check_start_shape(p, pos * 1.01, vel)
+    with pytest.raises(ValueError, match="feed point"):
+        check_start_shape(p, pos + [1e-3, 0.0], vel)
+    with pytest.raises(ValueError, match="ramp_length_lc"):
+        check_start_shape(bs.problem(0.1, 3.0, 0.125, 10.0), pos, vel)
+
+
+@pytest.mark.slow
+def test_started_on_the_untensioned_stationary_shape_the_sheet_stays_on_it():
+    # Started on the shape of T0 = 0 at V0/sqrt(gH) = 0.1 (10 l_c fed, fast): the touchdown
+    # offset within the 0.01 l_c of the theory's (measured +0.009) and the shape
+    # within its 0.02 l_c (measured 0.0019).  Not stationary to the 1e-3 rad
+    # (measured 0.0066 rad per l_c / V0): that is reported, not asserted.
+    row = bs.family_row(0.1, 0.0)
+    assert abs(row["touchdown_offset_sim_lc"] - row["touchdown_offset_theory_lc"]) <= \
+        bs.OFFSET_TOL_LC
+    assert row["shape_error_lc"] <= bs.SHAPE_TOL_LC

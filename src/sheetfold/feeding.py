@@ -73,8 +73,14 @@ def held_count(problem: Problem) -> int:
     return 2 if problem.numerics.options.feed_boundary == "clamped" else 1
 
 
-def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
-    """The start-up configuration, the integrators' constants and the model of a fed-sheet run."""
+def initial_state(problem: Problem, start_shape: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[st.State, np.record, Model]:
+    """The start-up configuration, the integrators' constants and the model of a fed-sheet run.
+
+    ``start_shape``: (positions, velocities), each (n, 2), bottom particle first, to start
+    from instead of the hanging sheet (e.g. a flowing stationary shape: validation/
+    belt_steady.py); see :func:`check_start_shape` for what it must satisfy.
+    """
     sheet, feed, num = problem.sheet, problem.feed, problem.numerics
     a0 = num.spacing
     d = problem.derived
@@ -103,6 +109,9 @@ def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
     carried = motion["carriage_speed"] + motion["carriage_amplitude"] * motion["carriage_omega"]
     if carried and not feed_speed_ramp_time(problem):
         vel[:, 0] = carried  # an unramped start: the sheet hangs from the moving carriage
+    if start_shape is not None:
+        pos, vel = check_start_shape(problem, *start_shape)
+        n, y = len(pos), pos[:, 1]
     flags = np.zeros(n, dtype=np.uint8)
     flags[n - held:] = st.HELD_X | st.HELD_Y | st.FED
     fed_total = (problem.run.fed_length if problem.run.fed_length is not None
@@ -129,6 +138,35 @@ def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
         sleep_speed=sleep_speed, sleep_margin=float(sleep_margin), sleep_every=float(sleep_every),
         **motion)
     return state, constants, model
+
+
+def check_start_shape(problem: Problem, pos: np.ndarray, vel: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """A start shape as float arrays, or ValueError saying what is wrong with it: (n, 2)
+    positions and velocities, bottom particle first, segments of a0 (to 1e-4), the top
+    ``held_count`` particles below the feed point (0, H) on the feed line, moving at V0
+    along it, with a feed that runs at V0 from the start (no ramp, no carriage: the held
+    particles would not match the feed's motion)."""
+    pos, vel = np.array(pos, dtype=float), np.array(vel, dtype=float)
+    a0, feed, held = problem.numerics.spacing, problem.feed, held_count(problem)
+    if pos.ndim != 2 or pos.shape[1] != 2 or vel.shape != pos.shape or len(pos) < held + 2:
+        raise ValueError(f"start shape: positions {pos.shape} and velocities {vel.shape} must "
+                         f"both be (n, 2) with n >= {held + 2}")
+    seg = np.hypot(*np.diff(pos, axis=0).T)
+    if np.abs(seg / a0 - 1.0).max() > 1e-4:  # elastic strains (~1e-6) allowed
+        raise ValueError(f"start shape: segment lengths {seg.min():.6g} to {seg.max():.6g} m, "
+                         f"not the spacing a0 = {a0:.6g} m")
+    if feed_speed_ramp_time(problem) or motion_constants(problem)["carriage_speed"] or \
+            feed.carriage_amplitude or feed.angle:
+        raise ValueError("start shape: needs a still, vertical feed at V0 from t = 0 "
+                         "(numerics.ramp_length_lc = 0, no carriage, feed.angle = 0)")
+    top = pos[len(pos) - held:]
+    want = np.column_stack([np.zeros(held), feed.height - a0 * np.arange(held - 1, -1, -1)])
+    if np.abs(top - want).max() > 1e-9 * feed.height or \
+            np.abs(vel[len(pos) - held:] - [0.0, -feed.speed]).max() > 1e-9 * feed.speed:
+        raise ValueError(f"start shape: the top {held} particles must hang from the feed point "
+                         f"(0, H) a0 apart, moving at (0, -V0)")
+    return pos, vel
 
 
 def motion_constants(problem: Problem) -> dict[str, float]:

@@ -301,7 +301,8 @@ def integrate(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, *,
               duration: float, frames: int = 100, ground: bool = False, gravity: bool = False,
               gravity_angle: float = 0.0, dt: float | None = None, air: Air | None = None,
               surface: Ground | None = None, extra_forces: tuple = (),
-              on_frame: Callable[[st.State], None] | None = None) -> Result:
+              on_frame: Callable[[st.State], None] | None = None,
+             start_shape: tuple[np.ndarray, np.ndarray] | None = None) -> Result:
     """Integrate a general chain for ``duration`` seconds, keeping ``frames`` frames in memory.
 
     ``on_frame(state)`` is called after each frame and may change held particles'
@@ -339,19 +340,22 @@ def _touchdowns(s: st.State) -> tuple[np.ndarray, np.ndarray]:
 def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool = False,
              resume: bool = False,
              analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None,
-             on_frame: Callable[[st.State], None] | None = None) -> Result:
+             on_frame: Callable[[st.State], None] | None = None,
+             start_shape: tuple[np.ndarray, np.ndarray] | None = None) -> Result:
     """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there.
 
     ``resume=True`` continues from ``out/checkpoint.npz``; the result is the same as an
     uninterrupted run (the kernel is deterministic and frames fall on the same steps).
     ``analyse(out, frames, summary)`` returns entries merged into the summary (fold
-    analysis); ``on_frame(state)`` is called after each frame.
+    analysis); ``on_frame(state)`` is called after each frame.  ``start_shape``: the
+    sheet's positions and velocities to start from instead of the hanging sheet
+    (:func:`sheetfold.feeding.initial_state`; not recorded in the run's config).
     """
     method = METHODS[problem.numerics.method]
     out = Path(out) if out is not None else None
     if sleeping_off(problem):
         warnings.warn(sleeping_off(problem), stacklevel=2)
-    s, c, model = feeding.initial_state(problem)
+    s, c, model = feeding.initial_state(problem, start_shape)
     stored0 = sum(energy.stored(s, model).values())
     run = problem.run
     t_end = (run.duration if run.duration is not None

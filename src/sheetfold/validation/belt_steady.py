@@ -303,6 +303,112 @@ def steady_row(froude: float, height_lc: float = 3.0, fed_length_lc: float = 40.
     return row
 
 
+def start_on(problem, theory: Elastica, laid_tension: float, laid_lc: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (bottom particle first) of the sheet laid along the
+    stationary shape ``theory`` (solved at ``laid_tension``) and flowing along it at V0:
+    the held particles on the feed line, then particles along the theory's curve down to
+    the touchdown, then ``laid_lc`` l_c of sheet flat on the belt at the belt's speed (for
+    :func:`sheetfold.simulate`'s ``start_shape``).  Each segment is a chord of the curve
+    stretched by the theory's tension there (G . t + V0^2/(g l_c), G = (-T0, s - R)), the
+    laid ones by the laid tension; each hanging particle moves at V0 along the chord from
+    the particle above."""
+    from ..feeding import held_count
+
+    l_c, a0 = problem.derived.gravitobending_length, problem.numerics.spacing
+    v0, h = problem.feed.speed, problem.feed.height
+    # the curve from the feed down, then the belt, as one polyline (m)
+    curve = np.column_stack([theory.x[::-1], theory.y[::-1]]) * l_c
+    belt = np.column_stack([curve[-1, 0] + np.linspace(0.0, laid_lc * l_c + 2 * a0, 400)[1:],
+                            np.zeros(399)])
+    line = np.vstack([curve, belt])
+    effective = laid_tension - theory.tension_shift
+    along = -effective * np.cos(theory.psi) + (theory.s - theory.reaction) * np.sin(theory.psi)
+    weight = problem.sheet.mass_per_length * problem.sheet.gravity * l_c
+    strain = (np.concatenate([along[::-1], np.full(399, effective)]) + theory.tension_shift
+              ) * weight / (problem.derived.axial_stiffness * a0)
+    held = held_count(problem)
+    pts = [np.array([0.0, h - a0 * k]) for k in range(held)]
+    j = int(np.searchsorted(line[:, 1] <= pts[-1][1], True))  # first node below the last held
+    while j < len(line):
+        # the next particle: where the polyline is a0 (chord) from the last one
+        chord = a0 * (1.0 + strain[j])
+        d = np.hypot(*(line[j:] - pts[-1]).T)
+        k = int(np.argmax(d >= chord)) + j
+        if d[k - j] < chord:
+            break
+        a, b = line[k - 1], line[k]
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if np.hypot(*(a + mid * (b - a) - pts[-1])) < chord:
+                lo = mid
+            else:
+                hi = mid
+        pts.append(a + 0.5 * (lo + hi) * (b - a))
+        j = k
+    top_down = np.array(pts)
+    vel = np.zeros_like(top_down)
+    vel[:held] = [0.0, -v0]
+    step = np.diff(top_down[held - 1:], axis=0)
+    vel[held:] = v0 * step / np.hypot(*step.T)[:, None]  # from the particle above: down
+    on_belt = top_down[:, 1] <= 0.0
+    vel[on_belt] = [problem.ground.belt_speed, 0.0]
+    # the laid sheet pressed in to where the contact carries its weight, so that friction
+    # holds its tension from the first step
+    d = problem.derived
+    top_down[on_belt, 1] = -d.particle_mass * problem.sheet.gravity / d.contact_stiffness
+    return top_down[::-1].copy(), vel[::-1].copy()
+
+
+def family_row(froude: float, effective_tension: float = 0.0, height_lc: float = 3.0,
+               fed_length_lc: float = 10.0, spacing_lc: float = 0.125,
+               method: str = "fast") -> dict:
+    """Start the sheet on the stationary shape of this effective tension T0 = T_laid -
+    V0^2/(g l_c) at the touchdown (:func:`start_on`, with
+    ``LAID_TO_LC + 2`` l_c laid) and see whether it stays there: the theta change over
+    the last l_c / V0 against ``STATIONARY_RAD``, the touchdown offset (mean over those
+    frames, at the touchdown level) against the theory's, the last frame's shape against
+    the theory's curve, and the laid tension measured as :func:`steady_row` does."""
+    import dataclasses
+
+    from ..simulation import simulate
+
+    p = problem(froude, height_lc, spacing_lc, fed_length_lc, method)
+    num = p.numerics
+    p = p.replace(numerics=dataclasses.replace(
+        num, options=dataclasses.replace(num.options, ramp_length_lc=0.0)))
+    l_c, v0, h = p.derived.gravitobending_length, p.feed.speed, p.feed.height
+    shift = v0 * v0 / (p.sheet.gravity * l_c)
+    laid_tension = effective_tension + shift
+    theory = heavy_elastica(height_lc, laid_tension, shift)
+    frames = simulate(p, start_shape=start_on(p, theory, laid_tension,
+                                                  LAID_TO_LC + 2.0)).frames
+    lag = max(1, round(l_c / v0 / (frames.time[1] - frames.time[0])))
+    grid = np.linspace(0.0, h, 400)
+    first, last = (tangent_from_feed(frames.positions[k], (0.0, h), grid)
+                   for k in (-1 - lag, -1))
+    seen = [measure_frame(p, frames.positions[k], frames.velocities[k])
+            for k in range(-1 - lag, 0)]
+    offset_theory, hanging_theory = at_level(theory, TOUCH_LEVEL_LC)
+    offset = float(np.mean([m["touchdown_offset_lc"] for m in seen]))
+    change = float(np.abs(last - first).max())
+    error = shape_error(frames.positions[-1] / l_c, theory)
+    return {"belt_ratio": 1.0, "froude": froude, "height_lc": height_lc, "start": "family",
+            "effective_tension_start": effective_tension,
+            "laid_tension_start": laid_tension, "tension_shift": shift,
+            "fed_length_lc": fed_length_lc, "spacing_lc": spacing_lc, "method": method,
+            "theta_change_rad": change, "stationary": change < STATIONARY_RAD,
+            "laid_tension": float(np.mean([m["laid_tension"] for m in seen])),
+            "touchdown_offset_sim_lc": offset, "touchdown_offset_theory_lc": offset_theory,
+            "hanging_length_sim_lc": float(np.mean(
+                [hanging_length(frames.positions[k], (0.0, h), TOUCH_LEVEL_LC * l_c) / l_c
+                 for k in range(-1 - lag, 0)])),
+            "hanging_length_theory_lc": hanging_theory, "shape_error_lc": error,
+            "ok": bool(change < STATIONARY_RAD and abs(offset - offset_theory) <= OFFSET_TOL_LC
+                       and error <= SHAPE_TOL_LC)}
+
+
 def shape_error(pos_lc: np.ndarray, theory: Elastica) -> float:
     """Largest distance (l_c) from a hanging particle (from the feed down to where the
     sheet first reaches the touchdown level; not the laid sheet's ripples) to the theory's

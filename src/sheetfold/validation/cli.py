@@ -164,6 +164,10 @@ def _register_belt(sub: "argparse._SubParsersAction") -> None:
     t.add_argument("--steady-froude", action="append", metavar="LIST",
                    help="V0/sqrt(gH) of the U = V0 rows (stationary shape against the heavy "
                         "elastica; H = 3 l_c, 40 l_c fed; default 0.1; none: no such row)")
+    t.add_argument("--family-start", action="append", metavar="LIST",
+                   help="effective tensions T0 = T_laid - V0^2/(g l_c) (rho A g l_c) of U = V0 "
+                        "rows that start on the stationary shape, at each --steady-froude "
+                        "(10 l_c fed; default none)")
     t.add_argument("--json", action="store_true", help='print {"rows": [...]} on stdout')
     t.set_defaults(func=cmd_belt)
 
@@ -473,6 +477,17 @@ def steady_line(r: dict) -> str:
             + f" {_pf(r['ok'])}")
 
 
+def family_line(r: dict) -> str:
+    """The table line of a U = V0 row started on the stationary shape."""
+    return (f"U/V0 = 1, V0/sqrt(gH) = {r['froude']:.3g}, started on the shape of T0 = "
+            f"{r['effective_tension_start']:.3g}: theta(s) changes by "
+            f"{r['theta_change_rad']:.3g} rad over l_c/V0 (stationary: < 1e-3), touchdown "
+            f"offset {r['touchdown_offset_sim_lc']:.3f} l_c (theory "
+            f"{r['touchdown_offset_theory_lc']:.3f}), shape within {r['shape_error_lc']:.4f} "
+            f"l_c, laid tension {r['laid_tension']:.3g} (started {r['laid_tension_start']:.3g})"
+            f" {_pf(r['ok'])}")
+
+
 def cmd_belt(args: argparse.Namespace) -> int:
     from . import belt, belt_steady
 
@@ -490,11 +505,19 @@ def cmd_belt(args: argparse.Namespace) -> int:
 
     rows = belt.mass_conservation(tuple(ratios), froude, fed,
                                   progress=None if args.json else lambda r: print(line(r)))
+    starts = _numbers("--family-start", args.family_start, (), minimum=-math.inf)
     for fr in _numbers("--steady-froude", args.steady_froude, (0.1,)):
         rows.append(belt_steady.steady_row(_positive("--steady-froude", fr)))
         if not args.json:
             print(steady_line(rows[-1]))
+        for t0 in starts:
+            rows.append(belt_steady.family_row(fr, t0))
+            if not args.json:
+                print(family_line(rows[-1]))
+
+    def any_line(r):
+        return (line(r) if r["belt_ratio"] < 1 else
+                family_line(r) if r.get("start") == "family" else steady_line(r))
     if args.json:
-        _emit(args, {"rows": rows, "tolerance": belt.TOLERANCE},
-              [line(r) if r["belt_ratio"] < 1 else steady_line(r) for r in rows])
+        _emit(args, {"rows": rows, "tolerance": belt.TOLERANCE}, [any_line(r) for r in rows])
     return 0
