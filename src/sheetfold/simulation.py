@@ -540,8 +540,11 @@ def _steady_stop(problem: Problem, replay: Path | None) -> Callable[[st.State], 
     On a resumed run the frames already written are replayed into it first.
     """
     from .analysis.folds import FoldTracker
+    from .analysis.pile import contact_distance
 
-    tracker = FoldTracker(problem.numerics.spacing, problem.derived.gravitobending_length)
+    # with self-contact the tracker finds the touchdowns on the pile from the frames
+    tracker = FoldTracker(problem.numerics.spacing, problem.derived.gravitobending_length,
+                          pile=contact_distance(problem.as_dict()))
     k = problem.run.steady_folds
     if replay is not None and (replay / io.TRAJECTORY).exists():
         traj = io.Trajectory(replay)

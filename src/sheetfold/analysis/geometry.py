@@ -13,7 +13,7 @@ from .touchdowns import clean_touchdowns, contact_regions
 
 def fold_geometry(positions: np.ndarray, first: int, last: int, spacing: float, l_c: float, *,
                   x_feed: float = 0.0, footprints: tuple[float, float] | None = None,
-                  ground: float = 0.0, contact_height: float | None = None,
+                  ground: float | np.ndarray = 0.0, contact_height: float | None = None,
                   line_contact: float | None = None) -> dict[str, Any]:
     """Side, l_f, w_f, h_f, contact length and morphology of particles ``first..last``.
 
@@ -28,6 +28,11 @@ def fold_geometry(positions: np.ndarray, first: int, last: int, spacing: float, 
     closing footprint), ``width_from_feed`` (far end to the feed line), ``span`` (x extent),
     ``contact_length`` (longest run on the ground), ``contact_total`` (all of it); ``side``
     +1/-1 for a far end right/left of the feed line; ``morphology`` "line"/"point".
+
+    ``ground`` is the height of the surface the fold lies on: y = 0 by default, or one
+    height per particle ``first..last`` (the pile under each, :func:`.pile.surface_under`);
+    heights and the contact are then measured from it, and ``pile_height`` (the top of the
+    surface under the fold) and ``fold_top`` (max y) are added.
     """
     pos = np.asarray(positions, dtype=float)
     if not (0 <= first < last < len(pos)):
@@ -63,7 +68,10 @@ def fold_geometry(positions: np.ndarray, first: int, last: int, spacing: float, 
         "far_end": [float(seg[far, 0]), float(seg[far, 1])],
         "top": [float(seg[top, 0]), float(seg[top, 1])],
     }
-    for key in _LENGTHS:
+    if np.ndim(ground):
+        g["pile_height"] = float(np.max(ground))
+        g["fold_top"] = float(seg[:, 1].max())
+    for key in _LENGTHS + (("pile_height", "fold_top") if np.ndim(ground) else ()):
         g[key + "_lc"] = g[key] / l_c
     return g
 

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from .laid_pattern import particles_removed, summarise as summarise_laid
+from .pile import contact_distance, distance_from_config
 from .regime import of_run as regime_of_run
 from .thresholds import CONTACT_HEIGHT_LC, GEOMETRY_KEYS, LINE_CONTACT_LC, STEADY_K, STEADY_TOL
 from .tracker import FoldTracker
@@ -19,8 +20,17 @@ def analyse_run(out_dir: Path | str | None = None, frames: Any = None,
                 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """(folds, steady) of a run folder ``out_dir``, or of in-memory ``frames`` + ``summary``.
 
-    ``options`` go to :class:`FoldTracker` (contact_height, line_contact, min_fold, x_feed).
+    ``options`` go to :class:`FoldTracker` (contact_height, line_contact, min_fold, x_feed;
+    ``pile`` defaults to the run's self-contact distance, None without self-contact).
     """
+    tracker = track_run(out_dir, frames, summary, measure=measure, **options)
+    return tracker.folds(), tracker.steady(k=k, tol=tol)
+
+
+def track_run(out_dir: Path | str | None = None, frames: Any = None,
+              summary: dict | None = None, *, measure: str = "window", **options: Any
+              ) -> FoldTracker:
+    """The :class:`FoldTracker` fed every frame of a run (see :func:`analyse_run`)."""
     from ..io import Trajectory
 
     if out_dir is not None:
@@ -30,6 +40,7 @@ def analyse_run(out_dir: Path | str | None = None, frames: Any = None,
         t_td, i_td = traj.touchdown_time, traj.touchdown_index
         seq = traj.frames()
         removed = particles_removed(traj.energy, len(traj))
+        pile = distance_from_config(traj.attrs.get("config"))
     else:
         summary = summary or {}
         a0 = float(summary["parameters"]["numerics"]["spacing"])
@@ -41,13 +52,15 @@ def analyse_run(out_dir: Path | str | None = None, frames: Any = None,
             i_td = summary["folds"]["touchdown_particles"]
         seq = zip(frames.time, frames.positions)
         removed = particles_removed(frames.energy, len(frames))
+        pile = contact_distance(summary.get("parameters"))
+    options.setdefault("pile", pile)
     tracker = FoldTracker(a0, l_c, measure=measure, **options)
     for frame, (t, pos) in enumerate(seq):
         gone = removed[frame]
         if gone:  # a belt carried the front off: the log's indices are global
             pos = np.vstack([np.full((gone, 2), np.nan), pos])
         tracker.update(float(t), pos, t_td, i_td)
-    return tracker.folds(), tracker.steady(k=k, tol=tol)
+    return tracker
 
 
 def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dict[str, Any]:
@@ -62,7 +75,8 @@ def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dic
     """
     base = dict((summary or {}).get("folds", {}))
     try:
-        folds, steady = analyse_run(out_dir, frames, summary)
+        tracker = track_run(out_dir, frames, summary)
+        folds, steady, pile = tracker.folds(), tracker.steady(), tracker.pile_summary()
     except Exception as e:  # noqa: BLE001 - the run's summary must still be written
         msg = f"fold analysis failed: {type(e).__name__}: {e}"
         base.update(list=[], n_folds=0, error=msg)
@@ -75,6 +89,9 @@ def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dic
     base["list"] = folds
     base["n_folds"] = len(folds)
     base["definitions"] = DEFINITIONS
+    if pile is not None:  # self-contact: the touchdowns on the pile too, the final pile
+        base["pile"] = pile
+        base["definitions"] = {**DEFINITIONS, **PILE_DEFINITIONS}
     out = {"folds": base, "steady": steady}
     failures = []
     for name, what, entry in (
@@ -106,4 +123,20 @@ DEFINITIONS = {
                 "touchdown that closes it to the one before the next fold closes "
                 "(*_close_lc: the closing frame alone)",
     "doc": "docs/fold_analysis.md",
+}
+
+#: What the pile's entries mean (with self-contact; docs/fold_analysis.md, "The pile").
+PILE_DEFINITIONS = {
+    "touchdown": "with self-contact, read from the frames: a particle more than l_c/4 of "
+                 "sheet beyond every landed one first comes within D + contact height of the "
+                 "sheet laid so far (pile) or below the contact height (ground); "
+                 "folds.pile.touchdown_* (the kernel's touchdown_* are ground contacts only)",
+    "fold_height": "max over the fold of y less the surface under it (the laid sheet's top "
+                   "+ D, or the ground)",
+    "contact_length": f"longest run of the fold's sheet within {CONTACT_HEIGHT_LC} l_c of "
+                      "the surface under it",
+    "pile_height": "the top of the surface under the fold (0: the ground)",
+    "fold_top": "max y over the fold (from the ground)",
+    "final_max_height": "the laid sheet's upper surface (midline top + D) on the last frame: "
+                        "its max; final_mean_height its mean over the laid sheet's x extent",
 }

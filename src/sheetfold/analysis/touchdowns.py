@@ -7,6 +7,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from .pile import touching_pile
 from .thresholds import CONTACT_HEIGHT_LC, MIN_FOLD_LC, TOUCH_GAP_LC
 
 
@@ -17,26 +18,40 @@ def gap_particles(spacing: float, l_c: float, gap: float | None) -> int:
 
 
 class TouchdownDetector:
-    """The kernel's touchdown rule applied frame by frame (see :func:`detect_touchdowns`)."""
+    """The kernel's touchdown rule applied frame by frame (see :func:`detect_touchdowns`).
+
+    With ``pile`` (the self-contact distance D [m]) a particle also lands when it first
+    comes within ``D + contact_height`` of the sheet already laid (:mod:`.pile`); ``log``
+    then lists every touchdown as (time, particle, "ground" or "pile")."""
 
     def __init__(self, spacing: float, l_c: float, contact_height: float | None = None,
-                 ground: float = 0.0, gap: float | None = None):
+                 ground: float = 0.0, gap: float | None = None, pile: float | None = None):
         self.y_c = CONTACT_HEIGHT_LC * l_c if contact_height is None else contact_height
         self.gap = gap_particles(spacing, l_c, gap)
         self.ground = ground
+        self.pile = pile
         self.landed = np.zeros(0, dtype=bool)
         self.top = 0
+        self.log: list[tuple[float, int, str]] = []
 
     def update(self, t: float, pos: np.ndarray) -> list[tuple[float, int]]:
         pos = np.asarray(pos)
         if len(pos) > len(self.landed):
             self.landed = np.concatenate(
                 [self.landed, np.zeros(len(pos) - len(self.landed), dtype=bool)])
-        new = np.flatnonzero((pos[:, 1] - self.ground < self.y_c) & ~self.landed[: len(pos)])
+        on_ground = (pos[:, 1] - self.ground < self.y_c) & ~self.landed[: len(pos)]
+        on_pile = np.zeros(0, dtype=np.int64)
+        if self.pile is not None:  # the hanging sheet's first contacts with the laid one
+            rest = np.arange(self.top + 1, len(pos))
+            rest = rest[~on_ground[rest]]
+            on_pile = rest[touching_pile(pos, rest, self.top, self.gap, self.pile, self.y_c)]
+            on_ground[on_pile] = True
+        new = np.flatnonzero(on_ground)
         out = []
         for i in new:
             if i > self.top + self.gap:
                 out.append((float(t), int(i)))
+                self.log.append((float(t), int(i), "pile" if i in on_pile else "ground"))
             self.top = max(self.top, int(i))
         self.landed[new] = True
         return out

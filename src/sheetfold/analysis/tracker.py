@@ -8,6 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .geometry import fold_geometry
+from .pile import pile_profile, surface_under
 from .steady import steady_state, steady_state_reached
 from .thresholds import (CONTACT_HEIGHT_LC, LINE_CONTACT_LC, MEASURES, MIN_FOLD_LC, STEADY_K,
                          STEADY_TOL)
@@ -17,6 +18,8 @@ from .touchdowns import TouchdownDetector
 #: window-averaged quantities of a fold (the rest are fixed when it closes)
 _AVERAGED = ("fold_width", "fold_height", "contact_length", "contact_total", "loop_width",
              "width_from_feed", "span")
+#: and with a pile (self-contact): the surface under the fold, the fold's top above y = 0
+_PILE_AVERAGED = ("pile_height", "fold_top")
 
 
 class FoldTracker:
@@ -35,11 +38,17 @@ class FoldTracker:
     :meth:`folds` lists the folds closed so far; ``complete`` is False for the last one
     while its window is still open.  :meth:`steady` and :meth:`steady_reached` apply
     :func:`steady_state` / :func:`steady_state_reached` to the complete folds.
+
+    ``pile`` (the self-contact distance D [m]; None without self-contact) makes the
+    analysis learn the pile (:mod:`.pile`): touchdowns are then detected from the frames,
+    on the ground or on the sheet already laid (the kernel's log, of ground contacts
+    alone, is not used), and each fold is measured from the surface it lies on.
     """
 
     def __init__(self, spacing: float, l_c: float, *, measure: str = "window",
                  x_feed: float = 0.0, contact_height: float | None = None,
-                 line_contact: float | None = None, min_fold: float | None = None):
+                 line_contact: float | None = None, min_fold: float | None = None,
+                 pile: float | None = None):
         if measure not in MEASURES:
             raise ValueError(f"measure must be one of {MEASURES}, not {measure!r}")
         self.spacing, self.l_c, self.measure = float(spacing), float(l_c), measure
@@ -47,7 +56,10 @@ class FoldTracker:
         self.contact_height = CONTACT_HEIGHT_LC * l_c if contact_height is None else contact_height
         self.line_contact = LINE_CONTACT_LC * l_c if line_contact is None else line_contact
         self.min_n = (MIN_FOLD_LC * l_c if min_fold is None else min_fold) / spacing
+        self.pile = pile
+        self._averaged = _AVERAGED + (_PILE_AVERAGED if pile is not None else ())
         self._detector: TouchdownDetector | None = None
+        self._last: np.ndarray | None = None  # the latest frame (the final pile)
         self._consumed = 0  # kernel touchdowns taken so far
         self._start: tuple[float | None, int] = (None, 0)  # (time, particle) of the open fold
         self._folds: list[dict[str, Any]] = []
@@ -62,9 +74,10 @@ class FoldTracker:
         if self._start[0] is None:
             self._start = (float(t), 0)
             self._x0 = float(pos[0, 0])
-        if touchdown_index is None:
+        if touchdown_index is None or self.pile is not None:
             if self._detector is None:
-                self._detector = TouchdownDetector(self.spacing, self.l_c, self.contact_height)
+                self._detector = TouchdownDetector(self.spacing, self.l_c, self.contact_height,
+                                                   pile=self.pile)
             new = self._detector.update(t, pos)
         else:
             new = []
@@ -87,6 +100,8 @@ class FoldTracker:
             if closed_by_next:  # both touchdowns fell between two frames: one sample
                 acc["done"] = True
         self.frames_seen += 1
+        if self.pile is not None:
+            self._last = pos
 
     def _touchdown(self, t: float, i: int) -> None:
         t0, first = self._start
@@ -97,7 +112,10 @@ class FoldTracker:
                             "last_particle": i, "start_time": t0, "touchdown_time": t,
                             "fold_length": (i - first) * self.spacing,
                             "fold_length_lc": (i - first) * self.spacing / self.l_c})
-        self._acc.append({"n": 0, "done": False, "sum": dict.fromkeys(_AVERAGED, 0.0),
+        if self.pile is not None:  # what the closing touchdown landed on
+            self._folds[-1]["closed_on"] = next(
+                on for _, k, on in reversed(self._detector.log) if k == i)
+        self._acc.append({"n": 0, "done": False, "sum": dict.fromkeys(self._averaged, 0.0),
                           "min": {}, "max": {}, "close": None, "t0": None, "t1": None,
                           "footprints": None})
         self._start = (t, i)
@@ -118,13 +136,14 @@ class FoldTracker:
             acc["footprints"] = (x_first, float(pos[f["last_particle"], 0]))
         g = fold_geometry(pos, f["first_particle"], f["last_particle"], self.spacing, self.l_c,
                           x_feed=self.x_feed, footprints=acc["footprints"],
+                          ground=self._surface(pos, f["first_particle"], f["last_particle"]),
                           contact_height=self.contact_height, line_contact=self.line_contact)
         if acc["close"] is None:
             acc["close"] = {**g, "time": float(t), "frame": self.frames_seen}
             acc["t0"] = float(t)
         acc["t1"] = float(t)
         acc["n"] += 1
-        for key in _AVERAGED:
+        for key in self._averaged:
             v = g[key]
             acc["sum"][key] += v
             acc["min"][key] = min(acc["min"].get(key, math.inf), v)
@@ -145,7 +164,7 @@ class FoldTracker:
             d["complete"] = bool(acc["done"])
             d["measured_from"], d["measured_to"], d["n_samples"] = acc["t0"], acc["t1"], acc["n"]
             d["closing_frame"] = c["frame"]
-            for key in _AVERAGED:
+            for key in self._averaged:
                 mean = acc["sum"][key] / acc["n"]
                 v = c[key] if self.measure == "close" else mean
                 d[key], d[key + "_lc"] = v, v / self.l_c
@@ -159,6 +178,35 @@ class FoldTracker:
             d["footprints"], d["x_centre"] = list(acc["footprints"]), c["x_centre"]
             d["far_end_close"], d["top_close"] = c["far_end"], c["top"]
             out.append(d)
+        return out
+
+    def _surface(self, pos: np.ndarray, first: int, last: int) -> float | np.ndarray:
+        """The ground (0) or, with a pile, the surface under each of the fold's particles:
+        the sheet laid before it, less the ``gap`` particles it rises from."""
+        if self.pile is None:
+            return 0.0
+        seg = pos[first:last + 1]
+        laid = pos[: max(0, first - self._detector.gap) + 1]
+        return surface_under(seg[:, 0], seg[:, 1], laid, self.pile)
+
+    def pile_summary(self) -> dict[str, Any] | None:
+        """The pile of the latest frame and the touchdowns by what they landed on (None
+        without a pile): the ``folds["pile"]`` block of summary.json."""
+        if self.pile is None or self._detector is None:
+            return None
+        log = self._detector.log
+        top = self._detector.top
+        final = pile_profile(self._last[: top + 1], self.spacing, self.pile)
+        out = {"contact_distance": self.pile,
+               "touchdown_times": [t for t, _, _ in log],
+               "touchdown_particles": [i for _, i, _ in log],
+               "touchdown_on": [w for _, _, w in log],
+               "touchdowns_ground": sum(w == "ground" for _, _, w in log),
+               "touchdowns_pile": sum(w == "pile" for _, _, w in log),
+               "top_landed": int(top)}
+        for key in ("max_height", "mean_height"):
+            out["final_" + key], out["final_" + key + "_lc"] = final[key], final[key] / self.l_c
+        out["final_x_min"], out["final_x_max"] = final["x_min"], final["x_max"]
         return out
 
     def steady(self, k: int = STEADY_K, tol: float = STEADY_TOL, skip: int = 1) -> dict[str, Any]:
