@@ -156,3 +156,33 @@ def test_a_stacked_run_logs_its_touchdowns_on_the_pile(stacked_run):
     assert [f["last_particle"] for f in folds] == p["touchdown_particles"][:len(folds)]
     for f in folds:
         assert f["fold_top"] >= f["fold_height"] and f["pile_height"] >= 0.0
+
+
+def _hook(frames, times, sheet):
+    """The summary.json hook on in-memory frames with the given ``[sheet]`` parameters and
+    an empty kernel log (the kernel logs ground contacts only)."""
+    from sheetfold import io
+
+    mem = io.MemoryFrames()
+    for t, p in zip(times, frames):
+        mem.append(t, p, np.zeros_like(p), {})
+    summary = {"parameters": {"numerics": {"spacing": A0}, "sheet": sheet},
+               "derived": {"gravitobending_length": LC},
+               "folds": {"touchdowns": 0, "touchdown_times": [], "touchdown_particles": []}}
+    return fa.summarise_run(None, mem, summary)
+
+
+def test_the_hook_reports_the_pile_only_with_self_contact():
+    """summary.json: with self-contact, folds.pile and the folds on the pile (B measured from
+    it); without, the paper's analysis, no pile keys at all (nothing lands, no fold)."""
+    times, frames, _, ends = _pile_and_fold()
+    on = _hook(frames, times, {"self_contact": True, "thickness": 1e-4,
+                               "self_contact_thickness": D})
+    p = on["folds"]["pile"]
+    assert p["contact_distance"] == D and p["touchdown_on"] == ["pile", "pile"]
+    assert on["folds"]["touchdowns"] == 0 and on["folds"]["n_folds"] == 2
+    assert on["folds"]["list"][1]["fold_height_lc"] == pytest.approx(2 * R, abs=A0 / LC)
+    assert "pile_height" in on["folds"]["definitions"]
+    json.dumps(on)
+    off = _hook(frames, times, {"self_contact": False, "thickness": 1e-4})
+    assert "pile" not in off["folds"] and off["folds"]["list"] == []

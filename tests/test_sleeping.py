@@ -150,3 +150,131 @@ def test_resume_with_sleeping_gives_the_uninterrupted_result(tmp_path):
     np.testing.assert_array_equal(resumed.velocities, whole.velocities)
     assert resumed.summary["stats"]["particles_asleep"] == whole.summary["stats"]["particles_asleep"]
     assert resumed.summary["energy"] == whole.summary["energy"]
+
+
+# -- with self-contact: the frozen sheet is also kept out of reach across ------------------
+
+D = 1e-4  # the contact distance (h of the paper's sheet)
+A0 = 0.004
+
+
+def _two_layers(height: float) -> tuple[st.State, np.record]:
+    """The sheet of :func:`_resting_state` laid 0..39 along +x on the ground, then turning
+    back over it as a second layer 40..59 at ``height`` (x = 39.5 a0 down to 20.5 a0), at
+    rest; touchdowns logged at 45 and 58; sleeping with self-contact's reach D + a0."""
+    s, p = _resting_state()
+    s.pos[40:60, 0] = (39.5 - np.arange(20)) * A0
+    s.pos[40:60, 1] = height
+    s.events[0] = (0.1, 45)
+    s.events[1] = (0.2, 58)
+    p.sleep_reach = D + A0
+    return s, p
+
+
+def _nearest_across(s: st.State, a: int, skip: int) -> float:
+    """The smallest distance between the awake particles beyond the buffer (``a + skip``
+    on) and the segments with a frozen end, or the frozen particles and their segments."""
+    from sheetfold.analysis.pile import segment_distances
+
+    frozen, awake = s.pos[: a + 1], s.pos[a + skip: s.n]
+    return min(segment_distances(awake, frozen).min(), segment_distances(frozen, awake).min())
+
+
+def test_with_self_contact_no_awake_layer_rests_on_frozen_sheet():
+    """A layer at rest on the laid sheet (y = D > 0) is not stuck (the layers' friction
+    creeps), so the boundary lies in the ground's stuck run; and with self-contact it lies
+    below every part of the sheet the upper layer reaches.  Exactly: the upper layer's end
+    (20.5 a0, D) is 0.5 a0 from particle 20, 1.5 a0 from 19 (reach 1.025 a0), so segment
+    (18, 19) is the highest that may have a frozen end: boundary 19, the run 17..26."""
+    s, p = _two_layers(D)
+    p.sleep_reach = 0.0  # the two-neighbour rule alone: the run 30..39 under the layer
+    assert sleeping.update(s, p) == 32
+    assert _nearest_across(s, 32, 8) == pytest.approx(D)  # the layer lies on frozen sheet
+    s, p = _two_layers(D)
+    a = sleeping.update(s, p)
+    assert a == 19
+    assert _nearest_across(s, a, 8) > D + A0
+    assert np.all(s.pos[a - 2:a + 8, 1] < 0.0)  # the run is stuck on the ground
+
+
+def test_with_self_contact_a_layer_landing_wakes_the_sheet_under_it():
+    """The layer is far above (10 a0): the sheet below sleeps from 32.  Lowered onto it, it
+    comes within reach, and the sheet wakes down to the run below it (19, as above); the
+    two-neighbour rule alone would not see it (its buffer 32..39 is still at rest)."""
+    for reach, woken in ((D + A0, 19), (0.0, 32)):
+        s, p = _two_layers(10 * A0)
+        p.sleep_reach = reach
+        assert sleeping.update(s, p) == 32
+        s.pos[40:60, 1] = D
+        assert sleeping.update(s, p) == woken
+
+
+def test_a_frozen_segment_is_still_an_obstacle_of_the_pair_contact():
+    """Self-contact's forces on the awake rows ``lo ..`` only, every segment an obstacle: a
+    particle awake at d = D/2 over the middle of a frozen segment is pushed up by the
+    penalty k (D - d), the frozen particles get nothing (the integrators do not move
+    them), and the same pair with the segment awake pushes it down by as much."""
+    from sheetfold.forces import self_contact as sc
+
+    k = sc.Constants(k=100.0, c=0.0, c_t=0.0, mu=0.0, d=D)
+    # frozen segment (0, 1) on the ground, then a turn up and back over it: 2, 3, particle 4
+    pos = np.array([[0.0, 0.0], [A0, 0.0], [2 * A0, 0.5 * A0], [1.5 * A0, A0],
+                    [0.5 * A0, 0.5 * D]])
+    vel = np.zeros_like(pos)
+    for lo, frozen_gets in ((2, 0.0), (0, -0.5)):
+        fx, fy = np.zeros(5), np.zeros(5)
+        sc.forces(k, pos, vel, lo, 5, fx, fy)
+        assert fy[4] == pytest.approx(k.k * 0.5 * D, rel=1e-12) and fx[4] == 0.0
+        assert fy[:2] == pytest.approx([frozen_gets * k.k * 0.5 * D] * 2, rel=1e-12)
+
+
+def _stacking_on_the_belt(sleeping: bool) -> tuple[object, list[int]]:
+    """test_belt.py's fed case (the dynamic case, a0 = l_c / 8, the belt at half the feed
+    speed, 40 l_c) with self-contact and 400 frames: folds land on the ground and on the
+    sheet laid before; the belt carries laid sheet away, where it lies alone and can
+    sleep.  Returns the run and the sleep boundary at each frame."""
+    import dataclasses
+
+    import sheetfold as sf
+    from sheetfold.forces.contact import Ground
+    from test_belt import fed_problem
+
+    p = fed_problem(ground=Ground(belt_ratio=0.5), sleeping=sleeping)
+    p = dataclasses.replace(p, sheet=dataclasses.replace(p.sheet, self_contact=True),
+                            run=dataclasses.replace(p.run, frames=400))
+    boundary: list[int] = []
+    res = sf.simulate(p, analyse=summarise_run,
+                      on_frame=lambda s: boundary.append(int(s.counts[st.C_ASLEEP])))
+    return res, boundary
+
+
+def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
+    """Self-contact on the belt, sleeping off and on: sleeping freezes some of the sheet
+    (measured: up to 37 of 393 particles, on 268 of 399 frames; little, since a layer that
+    lies on another is not stuck and keeps the one under it awake), and the folds are
+    those of the run without it.  The same touchdowns on the same surfaces (ground /
+    pile) at the same frames; l_f to the particle; w_f and h_f within 0.01 l_c (a0 / 12:
+    measured 1.2e-4 on w_f, 1.9e-3 on h_f of the small start-up fold, 1e-4 on the others;
+    the same run started at a tilt larger by 1e-9 differs by 2e-2 l_c in w_f, so the
+    tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
+    The budget closes as without sleeping (what sleeping stopped is booked: residual
+    3.30e-3 of the input on, 3.34e-3 off, the fast method's self-contact dashpot error,
+    docs/ground.md); self-contact holds in both (gaps > 0.5 h, no crossings)."""
+    (off, b_off), (on, b_on) = _stacking_on_the_belt(False), _stacking_on_the_belt(True)
+    assert max(b_off) == 0 and max(b_on) >= 20 and sum(b > 0 for b in b_on) > len(b_on) / 2
+    p_off, p_on = off.summary["folds"]["pile"], on.summary["folds"]["pile"]
+    assert p_on["touchdown_on"] == p_off["touchdown_on"] and "pile" in p_on["touchdown_on"]
+    assert p_on["touchdown_times"] == p_off["touchdown_times"]
+    folds_off = [f for f in off.summary["folds"]["list"] if f["complete"]]
+    folds_on = [f for f in on.summary["folds"]["list"] if f["complete"]]
+    assert len(folds_on) == len(folds_off) >= 3
+    for a, b in zip(folds_off, folds_on):
+        assert a["fold_length_lc"] == b["fold_length_lc"] and a["morphology"] == b["morphology"]
+        for k in ("fold_width_lc", "fold_height_lc", "pile_height_lc"):
+            assert b[k] == pytest.approx(a[k], abs=0.01), k
+    e_on, e_off = on.summary["energy"], off.summary["energy"]
+    assert e_on["dissipated_sleeping"] > 0.0
+    assert abs(e_on["residual"]) <= abs(e_off["residual"]) + 1e-3 * e_off["input_total"]
+    for r in (off, on):
+        assert r.summary["stats"]["min_self_gap"] > 0.5 * r.summary["parameters"]["sheet"]["thickness"]
+        assert r.summary["stats"]["self_crossings"] == 0

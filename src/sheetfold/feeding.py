@@ -33,7 +33,7 @@ from .forces import compose
 from .forces.compose import hinge_energy, segment_energy
 from .model import Model, Setup, build
 from .analysis.folds import TOUCH_GAP_LC
-from .forces import bending
+from .forces import bending, self_contact
 from .params import Problem
 
 
@@ -112,14 +112,15 @@ def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
     model = build_model(problem)
     state = st.State.allocate(pos, vel, flags, capacity, ledger_size=len(model.ledger),
                               history_rows=model.history_rows)
-    sleep_speed = sleep_margin = sleep_every = 0.0
-    # a viscoelastic sheet keeps relaxing at rest, and sleeping's two-neighbour argument
-    # does not hold where layers touch: sleeping is off for both (the run says so)
-    if num.sleeping and not model.history_rows and not problem.sheet.self_contact:
+    sleep_speed = sleep_margin = sleep_every = sleep_reach = 0.0
+    # a viscoelastic sheet keeps relaxing at rest: sleeping is off for it (the run says so)
+    if num.sleeping and not model.history_rows:
         sleep_speed = num.sleep_speed_ratio * feed.speed
         sleep_margin = max(2, round(num.sleep_margin_lc * d.gravitobending_length / a0))
         # re-placed ten times per inserted particle: the resting sheet changes on that scale
         sleep_every = max(1, int(a0 / (10.0 * feed.speed) / problem.dt))
+        if problem.sheet.self_contact:  # layers touch across: keep them apart from the frozen
+            sleep_reach = sleep_reach_of(problem, sleep_every * problem.dt)
     constants = st.Constants(
         a0=a0, mass=model.mass, dt=problem.dt, lam=problem.step_damping, feeding=1.0,
         feed_x=0.0, feed_y=float(y[-1]), v0=feed.speed, ramp_time=feed_speed_ramp_time(problem),
@@ -127,8 +128,24 @@ def initial_state(problem: Problem) -> tuple[st.State, np.record, Model]:
         # a touchdown starts a new contact region at least TOUCH_GAP_LC of sheet beyond the last
         touch_gap=float(max(2, int(TOUCH_GAP_LC * d.gravitobending_length / a0))),
         sleep_speed=sleep_speed, sleep_margin=float(sleep_margin), sleep_every=float(sleep_every),
+        sleep_reach=sleep_reach,
         **motion)
     return state, constants, model
+
+
+def sleep_reach_of(problem: Problem, interval: float) -> float:
+    """With self-contact, how near the awake sheet may be to the frozen one when the sleep
+    boundary is placed (integrators/sleeping.py): the contact distance D plus the way a
+    particle can move relative to the frozen sheet until the next placement, ``interval``
+    [s] later.  Its speed is bounded by twice the free fall's from the feed, sqrt(V0^2 +
+    2 g H) (a fold's whip stays below that: docs/ground.md, "Self-contact"), and never
+    taken below 10 V0 (then the way is at most a0), plus the belt's and the carriage's."""
+    feed, motion = problem.feed, motion_constants(problem)
+    fall = math.sqrt(feed.speed**2 + 2.0 * problem.sheet.gravity * feed.height)
+    speed = (max(10.0 * feed.speed, 2.0 * fall) + abs(motion["belt_speed"])
+             + abs(motion["carriage_speed"])
+             + motion["carriage_amplitude"] * motion["carriage_omega"])
+    return self_contact.distance(problem.sheet) + speed * interval
 
 
 def motion_constants(problem: Problem) -> dict[str, float]:

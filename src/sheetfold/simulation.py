@@ -463,12 +463,9 @@ def long_term_length(sheet: Sheet) -> float:
 
 
 def sleeping_off(problem: Problem) -> str | None:
-    """Why sleeping is off for this run although asked for (a viscoelastic sheet, or
-    self-contact), or None."""
-    if problem.numerics.sleeping and problem.sheet.self_contact:
-        return ("numerics.sleeping is off with sheet.self_contact: sleeping wakes the sheet "
-                "from its two neighbours along it, and a layer landing on a sleeping one "
-                "touches it from across (docs/ground.md, \"Self-contact\")")
+    """Why sleeping is off for this run although asked for (a viscoelastic sheet), or
+    None.  (With self-contact it is on: the frozen sheet is kept out of the awake sheet's
+    reach, integrators/sleeping.py.)"""
     if problem.numerics.sleeping and problem.sheet.rheology != "kelvin-voigt":
         return (f"numerics.sleeping is off for rheology = {problem.sheet.rheology!r}: a sheet "
                 "at rest keeps relaxing, so it is integrated throughout (docs/rheology.md)")

@@ -65,6 +65,8 @@ class Constants:
         ("sleep_speed", "sleeping: at rest below this speed [m/s]; 0 = off"),
         ("sleep_margin", "sleeping: particles of the stuck run kept awake"),
         ("sleep_every", "sleeping: steps between placements of the boundary"),
+        ("sleep_reach", "sleeping: no awake particle this near the frozen sheet (self-contact: "
+                        "D + a0) [m]; 0 = no self-contact"),
         ("belt_speed", "the ground moves along +x at this speed, ramped with the feed [m/s]"),
         ("feed_sin", "feed direction (sin a, -cos a), a from the vertical towards +x"),
         ("feed_cos", ""),
@@ -73,8 +75,9 @@ class Constants:
         ("carriage_omega", "... at this angular frequency [1/s]"),
     )
     DTYPE = np.dtype([(name, np.float64) for name, _ in FIELDS])
-    #: fields a caller may leave out: a still ground, a still feed pointing down
-    DEFAULTS = {"belt_speed": 0.0, "feed_sin": 0.0, "feed_cos": 1.0, "carriage_speed": 0.0,
+    #: fields a caller may leave out: no self-contact, a still ground, a still feed pointing
+    #: down
+    DEFAULTS = {"sleep_reach": 0.0, "belt_speed": 0.0, "feed_sin": 0.0, "feed_cos": 1.0, "carriage_speed": 0.0,
                 "carriage_amplitude": 0.0, "carriage_omega": 0.0}
 
     def __new__(cls, **values: float) -> np.record:  # type: ignore[misc]
