@@ -186,3 +186,26 @@ def test_the_hook_reports_the_pile_only_with_self_contact():
     json.dumps(on)
     off = _hook(frames, times, {"self_contact": False, "thickness": 1e-4})
     assert "pile" not in off["folds"] and off["folds"]["list"] == []
+
+
+def test_a_stacked_run_stays_within_the_speed_sleeping_assumes(stacked_run):
+    """Sleeping with self-contact keeps the frozen sheet out of reach of D plus the way a
+    particle moves between two placements of the boundary at a bound of its speed,
+    max(10 V0, 2 sqrt(V0^2 + 2 g H)) (feeding.sleep_reach_of).  On every frame of the
+    stacked run no particle moves at half of it (measured 1.9 V0 on the main job's frames,
+    the bound being 10 V0 here): the bound holds with room for what happens between
+    frames."""
+    import math
+
+    from sheetfold import feeding
+    from sheetfold.io import Trajectory
+
+    out, _, problem = stacked_run
+    traj = Trajectory(out)
+    fastest = max(float(np.hypot(*traj.velocities(k).T).max()) for k in range(len(traj)))
+    interval = 1.0  # the reach is D + bound * interval
+    bound = feeding.sleep_reach_of(problem, interval) - problem.sheet.thickness
+    v0 = problem.feed.speed
+    fall = math.sqrt(v0**2 + 2 * problem.sheet.gravity * problem.feed.height)
+    assert bound == pytest.approx(max(10 * v0, 2 * fall))
+    assert fastest < 0.5 * bound
