@@ -4,8 +4,8 @@
 
 The paper's dynamic case (examples/steady.toml: H = 9 l_c, Fr = 0.5, mu/mu_* = 2) run
 for the fed length with ``[sheet] self_contact`` off and on, in one process after a
-warm-up of both (no compile time in the timings), sleeping off in both (self-contact
-switches it off).  Reports per run the CPU seconds (``time.process_time``: the machine is
+warm-up of both (no compile time in the timings), sleeping off in both (the
+contact's own cost, with no sheet frozen in either).  Reports per run the CPU seconds (``time.process_time``: the machine is
 shared) and their ratio on / off, the smallest gap between non-adjacent segments over
 the run in units of h, the crossings, the energy budget's residual over the energy put
 in, the touchdowns and the fold metrics.
