@@ -77,8 +77,8 @@ class Constants:
     DTYPE = np.dtype([(name, np.float64) for name, _ in FIELDS])
     #: fields a caller may leave out: no self-contact, a still ground, a still feed pointing
     #: down
-    DEFAULTS = {"sleep_reach": 0.0, "belt_speed": 0.0, "feed_sin": 0.0, "feed_cos": 1.0, "carriage_speed": 0.0,
-                "carriage_amplitude": 0.0, "carriage_omega": 0.0}
+    DEFAULTS = {"sleep_reach": 0.0, "belt_speed": 0.0, "feed_sin": 0.0, "feed_cos": 1.0,
+                "carriage_speed": 0.0, "carriage_amplitude": 0.0, "carriage_omega": 0.0}
 
     def __new__(cls, **values: float) -> np.record:  # type: ignore[misc]
         values = {**cls.DEFAULTS, **values}
