@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from sheetfold.analysis import pile
 from sheetfold.io import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,10 +53,10 @@ FOLD_KEYS = ("index", "side_name", "first_particle", "last_particle", "touchdown
 
 def make(name: str, out: Path) -> float | None:
     """Run case ``name`` into ``out`` in its own process unless ``out`` holds it finished;
-    the process's CPU seconds (None if reused)."""
-    done = out / "summary.json"
+    the process's CPU seconds (kept in ``out/cpu_seconds.json``; None if not known)."""
+    done, cpu = out / "summary.json", out / "cpu_seconds.json"
     if done.exists() and json.loads(done.read_text())["status"] == "completed":
-        return None
+        return json.loads(cpu.read_text()) if cpu.exists() else None
     cmd = [sys.executable, "-m", "sheetfold.cli", "run", str(EXAMPLE), "--out", str(out),
            "--force", "--quiet"]
     for setting in CASES[name]:
@@ -65,13 +66,15 @@ def make(name: str, out: Path) -> float | None:
     child.returncode = os.waitstatus_to_exitcode(status)
     if child.returncode:
         raise subprocess.CalledProcessError(child.returncode, cmd)
-    return usage.ru_utime + usage.ru_stime
+    seconds = usage.ru_utime + usage.ru_stime
+    cpu.write_text(json.dumps(seconds))
+    return seconds
 
 
 def row(name: str, run: Path, cpu: float | None = None) -> dict[str, Any]:
     s = json.loads((run / "summary.json").read_text())
     folds, st, e = s["folds"], s["steady"], s["energy"]
-    pile = folds.get("pile")
+    laid_pile = folds.get("pile")
     used = [f for f in folds["list"] if f["index"] >= 1 and f["complete"]]
     if st["steady_from_fold"] is not None:
         used = [f for f in used if f["index"] >= st["steady_from_fold"]]
@@ -79,6 +82,10 @@ def row(name: str, run: Path, cpu: float | None = None) -> dict[str, Any]:
     gap = s["stats"].get("min_self_gap")
     traj = Trajectory(run)  # the fastest particle on the frames (sleeping's speed bound)
     fastest = max(float(np.hypot(*traj.velocities(k).T).max()) for k in range(len(traj)))
+    h = s["parameters"]["sheet"]["thickness"]
+    # how the final sheet stacks (D: the contact distance; h without self-contact)
+    layers = pile.layer_spacings(traj.positions(len(traj) - 1), s["parameters"]["numerics"][
+        "spacing"], (folds.get("pile") or {}).get("contact_distance", h))
     return {
         "name": name, "run": str(run),
         "self_contact": bool(s["parameters"]["sheet"].get("self_contact", False)),
@@ -90,10 +97,14 @@ def row(name: str, run: Path, cpu: float | None = None) -> dict[str, Any]:
                               "fold_width_std_lc", "fold_height_lc", "fold_height_std_lc",
                               "morphology", "morphology_counts", "alternating")},
         "pile_height_under_folds_lc": (sum(piles) / len(piles)) if piles else None,
-        "final_pile_max_lc": pile["final_max_height_lc"] if pile else None,
-        "final_pile_mean_lc": pile["final_mean_height_lc"] if pile else None,
-        "touchdowns": len(pile["touchdown_particles"]) if pile else folds["touchdowns"],
-        "touchdowns_pile": pile["touchdowns_pile"] if pile else None,
+        "final_pile_max_lc": laid_pile["final_max_height_lc"] if laid_pile else None,
+        "final_pile_mean_lc": laid_pile["final_mean_height_lc"] if laid_pile else None,
+        "final_layers": layers["max_layers"], "final_contact_gaps": layers["contact_gaps"],
+        **{f"final_{k}_h": None if layers[k] is None else layers[k] / h
+           for k in ("q1_gap", "median_gap", "q3_gap")},
+        "touchdowns": (len(laid_pile["touchdown_particles"]) if laid_pile
+                       else folds["touchdowns"]),
+        "touchdowns_pile": laid_pile["touchdowns_pile"] if laid_pile else None,
         "kernel_ground_touchdowns": folds["touchdowns"],
         "min_self_gap_h": None if gap is None else gap / s["parameters"]["sheet"]["thickness"],
         "self_crossings": s["stats"].get("self_crossings"),
@@ -115,9 +126,10 @@ def _f(v: Any, fmt: str = ".2f") -> str:
 def markdown(rows: list[dict[str, Any]]) -> str:
     head = ("| run | folds used | l_f / l_c | w_f / l_c | h_f / l_c (from the surface) | "
             "morphology | regime | pile under the folds / l_c | final pile max, mean / l_c | "
+            "final sheet: most layers, gaps in contact / h (median, quartiles) | "
             "touchdowns (on pile; kernel's ground) | fed / l_c | smallest gap / h, crossings | "
             "asleep at the end | residual / input | CPU s |")
-    lines = [head, "|" + "---|" * 15]
+    lines = [head, "|" + "---|" * 16]
     for r in rows:
         used = (f"{r['n_folds']} (steady from {r['steady_from_fold']})" if r["steady_reached"]
                 else f"{r['n_folds']} (not steady)")
@@ -127,6 +139,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             f" | {_f(r['fold_height_lc'])} +- {_f(r['fold_height_std_lc'])} | {r['morphology']}"
             f" | {r['regime']} | {_f(r['pile_height_under_folds_lc'], '.3f')}"
             f" | {_f(r['final_pile_max_lc'])}, {_f(r['final_pile_mean_lc'], '.3f')}"
+            f" | {r['final_layers']}, {_f(r['final_median_gap_h'], '.3f')}"
+            f" ({_f(r['final_q1_gap_h'], '.3f')}-{_f(r['final_q3_gap_h'], '.3f')})"
             f" | {r['touchdowns']} ({_f(r['touchdowns_pile'], 'd')}; {r['kernel_ground_touchdowns']})"
             f" | {r['fed_length_lc']:.0f}"
             f" | {_f(r['min_self_gap_h'])}, {_f(r['self_crossings'], 'd')}"

@@ -76,6 +76,21 @@ def test_surface_and_profile_of_a_hand_built_pile():
     assert prof["max_height"] == pytest.approx(P) and prof["mean_height"] == pytest.approx(P)
 
 
+def test_layer_spacings_of_a_hand_built_pile():
+    """N flat layers D apart (joined by vertical turns at alternate ends): every vertical
+    line over them crosses N layers, N - 1 gaps of D each between layers in contact; the
+    same layers 2 D apart are not in contact (gaps over 1.5 D)."""
+    pile = _layers(LAYERS, 2 * LC)
+    lines = len(np.arange(-2 * LC, 2 * LC, A0))
+    got = pl.layer_spacings(pile, A0, D)
+    assert got["max_layers"] == LAYERS and got["contact_gaps"] == (LAYERS - 1) * lines
+    for k in ("q1_gap", "median_gap", "q3_gap"):
+        assert got[k] == pytest.approx(D, rel=1e-9), k
+    apart = pile * np.array([1.0, 2.0])
+    got = pl.layer_spacings(apart, A0, D)
+    assert got["max_layers"] == LAYERS and got["contact_gaps"] == 0 and got["median_gap"] is None
+
+
 def test_fold_on_a_pile_is_measured_from_the_pile():
     """The fold closes by touching the pile (no ground contact at all): with the pile it is
     found and measured from the surface, h_f = 2 R, pile height P (+ D where its closing drop

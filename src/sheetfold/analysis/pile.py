@@ -72,15 +72,46 @@ def surface_under(x: np.ndarray, y: np.ndarray, laid: np.ndarray, distance: floa
         return out
     a, b = _segments(np.asarray(laid, dtype=float))
     lo, hi = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
-    dx = b[:, 0] - a[:, 0]
     xq = x[:, None]
     cross = (xq >= lo) & (xq <= hi)
+    below = cross & (_heights_at(xq, a, b) < y[:, None])
+    top = np.where(below, _heights_at(xq, a, b) + distance, -np.inf).max(axis=1, initial=-np.inf)
+    return np.maximum(out, top)
+
+
+def _heights_at(xq: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(xq), len(a)): the height of each segment (a, b) on its line at x = xq (column);
+    a vertical segment's higher end."""
+    dx = b[:, 0] - a[:, 0]
     with np.errstate(invalid="ignore", divide="ignore"):
         f = np.where(dx != 0.0, (xq - a[:, 0]) / dx, 0.0)
-    y_seg = np.where(dx != 0.0, a[:, 1] + f * (b[:, 1] - a[:, 1]), np.maximum(a[:, 1], b[:, 1]))
-    below = cross & (y_seg < y[:, None])
-    top = np.where(below, y_seg + distance, -np.inf).max(axis=1, initial=-np.inf)
-    return np.maximum(out, top)
+    return np.where(dx != 0.0, a[:, 1] + f * (b[:, 1] - a[:, 1]), np.maximum(a[:, 1], b[:, 1]))
+
+
+def layer_spacings(laid: np.ndarray, spacing: float, distance: float) -> dict[str, Any]:
+    """How the laid sheet ``laid`` stacks: on a grid of spacing a0 over its x extent, the
+    heights where its midline crosses each vertical line (a segment counts over [its left
+    end, its right end), so a vertex is one crossing), sorted; of the gaps between
+    successive crossings, those under 1.5 D are layers in contact.  ``max_layers`` (the
+    most crossings on a line), ``contact_gaps`` (how many), their ``median_gap`` and
+    quartiles ``q1_gap``, ``q3_gap`` [m] (None without contact; quartiles, not the
+    extremes: where a layer turns back onto the one below, its two arms meet at the
+    turn's vertex, and a line near it crosses them less than D apart)."""
+    laid = np.asarray(laid, dtype=float)
+    a, b = _segments(laid)
+    if len(a) == 0:
+        return {"max_layers": 0, "contact_gaps": 0, "median_gap": None, "q1_gap": None,
+                "q3_gap": None}
+    lo, hi = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+    grid = np.arange(lo.min(), hi.max(), spacing)[:, None]
+    y = np.where((grid >= lo) & (grid < hi), _heights_at(grid, a, b), np.nan)
+    y = np.sort(y, axis=1)  # NaN last
+    gaps = np.diff(y, axis=1)
+    contact = gaps[np.isfinite(gaps) & (gaps < 1.5 * distance)]
+    q = np.quantile(contact, [0.25, 0.5, 0.75]) if len(contact) else [None] * 3
+    return {"max_layers": int(np.isfinite(y).sum(axis=1).max()), "contact_gaps": len(contact),
+            **{k: None if v is None else float(v)
+               for k, v in zip(("q1_gap", "median_gap", "q3_gap"), q)}}
 
 
 def touching_pile(pos: np.ndarray, candidates: np.ndarray, top: int, gap: int, distance: float,
