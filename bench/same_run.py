@@ -4,8 +4,9 @@ e.g. the main job with self-contact off, before and after a self-contact change.
     python bench/same_run.py RUN_A RUN_B
 
 Compares every frame's time, positions and velocities (``trajectory.h5``) exactly, and
-summary.json less what depends on the wall clock (the timings, the particle-steps count
-that is summed per kernel call, whose length is set by wall time, and the version string).
+summary.json less what depends on the wall clock (the timings; what is summed or sampled
+per kernel call, whose length is set by wall time: the particle-steps count, self-contact's
+smallest gap and crossings) and the version string.
 Prints the verdict and any summary entries that differ; exit status 0 if the runs are the
 same, 1 if not.
 """
@@ -21,9 +22,11 @@ import numpy as np
 
 from sheetfold.io import Trajectory
 
-#: summary["stats"] entries that depend on the wall clock
+#: summary["stats"] entries that depend on the wall clock: timings, and what is summed or
+#: sampled per kernel call (a call lasts ~0.2 s of wall time): the particle steps and the
+#: self-contact gaps and crossings
 CLOCKED = ("wall_seconds", "ns_per_particle_step", "wall_seconds_per_simulated_second",
-           "particle_steps")
+           "particle_steps", "min_self_gap", "self_crossings")
 
 
 def _summary(run: Path) -> dict[str, Any]:
