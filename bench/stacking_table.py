@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from sheetfold.analysis import pile
+from sheetfold.analysis import pile, regime
 from sheetfold.io import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,7 +114,9 @@ def row(name: str, run: Path, cpu: float | None = None) -> dict[str, Any]:
         "n_particles": s["stats"]["n_particles"],
         "residual_over_input": e["residual"] / e["input_total"],
         "wall_seconds": s["stats"]["wall_seconds"], "cpu_seconds": cpu,
-        "regime": s.get("regime", {}).get("regime"),
+        # judged on the touchdowns on the pile too (analysis/regime.py; a summary.json
+        # written before it learnt them judged on the ground's alone)
+        "regime": regime.of_run(folds["list"], s)["regime"],
         "folds": [{k: f.get(k) for k in FOLD_KEYS} for f in folds["list"]],
     }
 

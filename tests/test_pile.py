@@ -224,3 +224,21 @@ def test_a_stacked_run_stays_within_the_speed_sleeping_assumes(stacked_run):
     fall = math.sqrt(v0**2 + 2 * problem.sheet.gravity * problem.feed.height)
     assert bound == pytest.approx(max(10 * v0, 2 * fall))
     assert fastest < 0.5 * bound
+
+
+def test_the_regime_is_judged_on_the_touchdowns_on_the_pile_too(stacked_run):
+    """With self-contact a fold landing on the laid sheet is a touchdown for the regime as
+    for the fold list: the sheet fed since the last touchdown is counted from the pile's
+    last one, never earlier than the kernel's (ground) log alone would put it; without
+    a pile the kernel's log is used as before."""
+    from sheetfold.analysis import regime
+
+    _, s, _ = stacked_run
+    pile_times = s["folds"]["pile"]["touchdown_times"]
+    assert regime.touchdown_times(s) == pile_times
+    assert max(pile_times) > max(s["folds"]["touchdown_times"])  # a later one, on the pile
+    ground_only = {**s, "folds": {k: v for k, v in s["folds"].items() if k != "pile"}}
+    assert regime.touchdown_times(ground_only) == s["folds"]["touchdown_times"]
+    assert s["regime"]["fed_since_touchdown_lc"] == pytest.approx(
+        regime.fed_since_touchdown(s))
+    assert regime.fed_since_touchdown(s) < regime.fed_since_touchdown(ground_only)

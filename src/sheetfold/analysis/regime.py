@@ -127,13 +127,20 @@ def after_startup(folds: Sequence[dict[str, Any]]) -> list[float]:
             if f.get("index", n) >= STARTUP_FOLDS and f.get("complete", True)]
 
 
+def touchdown_times(summary: dict[str, Any]) -> list[float]:
+    """The run's touchdown times [s]: with self-contact those the fold analysis found on
+    the ground or the laid sheet (``folds.pile``), else the kernel's log (ground only)."""
+    folds = summary.get("folds") or {}
+    return list((folds.get("pile") or folds).get("touchdown_times") or [])
+
+
 def fed_since_touchdown(summary: dict[str, Any]) -> float:
     """Sheet fed [l_c] from the last touchdown (the start, if none) to the run's end."""
     from ..config import from_saved
     from ..feeding import fed_length_at
 
     problem = from_saved(summary["parameters"])
-    times = (summary.get("folds") or {}).get("touchdown_times") or [0.0]
+    times = touchdown_times(summary) or [0.0]
     end = summary["stats"]["simulated_seconds"]
     return (fed_length_at(problem, end) - fed_length_at(problem, times[-1])) / \
         problem.derived.gravitobending_length
@@ -149,7 +156,7 @@ def longest_gap(summary: dict[str, Any]) -> float | None:
     from ..config import from_saved
     from ..feeding import fed_length_at
 
-    times = ((summary.get("folds") or {}).get("touchdown_times") or [])[STARTUP_FOLDS:]
+    times = touchdown_times(summary)[STARTUP_FOLDS:]
     if len(times) < 2:
         return None
     problem = from_saved(summary["parameters"])

@@ -95,7 +95,8 @@ def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dic
     out = {"folds": base, "steady": steady}
     failures = []
     for name, what, entry in (
-            ("regime", "regime", lambda: regime_of_run(folds, summary)),
+            # (with self-contact judged on the touchdowns on the pile too)
+            ("regime", "regime", lambda: regime_of_run(folds, {**(summary or {}), **out})),
             ("laid_pattern", "laid-pattern", lambda: summarise_laid(out_dir, frames, summary))):
         try:
             value = entry()
