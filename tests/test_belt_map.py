@@ -192,7 +192,17 @@ def test_the_regime_and_the_laid_pattern_failing_both_leave_a_warning(monkeypatc
     def fails(*args):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(runs, "analyse_run", lambda *a, **k: ([], {"reached": False}))
+    class NoFolds:  # the fold tracker of a run without folds (summarise_run's source)
+        def folds(self):
+            return []
+
+        def steady(self):
+            return {"reached": False}
+
+        def pile_summary(self):
+            return None
+
+    monkeypatch.setattr(runs, "track_run", lambda *a, **k: NoFolds())
     monkeypatch.setattr(runs, "regime_of_run", fails)
     monkeypatch.setattr(runs, "summarise_laid", fails)
     out = runs.summarise_run(None, None, {"warnings": ["earlier"], "folds": {}})
