@@ -253,7 +253,7 @@ def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     (measured: up to 37 of 393 particles, on 268 of 399 frames; little, since a layer that
     lies on another is not stuck and keeps the one under it awake), and the folds are
     those of the run without it.  The same touchdowns on the same surfaces (ground /
-    pile) at the same frames; l_f to the particle; w_f and h_f within 0.01 l_c (a0 / 12:
+    pile), within a frame (measured: at the same frames); l_f to the particle; w_f and h_f within 0.01 l_c (a0 / 12:
     measured 1.2e-4 on w_f, 1.9e-3 on h_f of the small start-up fold, 1e-4 on the others;
     the same run started at a tilt larger by 1e-9 differs by 2e-2 l_c in w_f, so the
     tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
@@ -264,7 +264,10 @@ def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     assert max(b_off) == 0 and max(b_on) >= 20 and sum(b > 0 for b in b_on) > len(b_on) / 2
     p_off, p_on = off.summary["folds"]["pile"], on.summary["folds"]["pile"]
     assert p_on["touchdown_on"] == p_off["touchdown_on"] and "pile" in p_on["touchdown_on"]
-    assert p_on["touchdown_times"] == p_off["touchdown_times"]
+    # found on frames: a touchdown that round-off moves across a frame's time moves by one
+    frame = off.summary["stats"]["simulated_seconds"] / 400
+    np.testing.assert_allclose(p_on["touchdown_times"], p_off["touchdown_times"], rtol=0,
+                               atol=1.01 * frame)
     folds_off = [f for f in off.summary["folds"]["list"] if f["complete"]]
     folds_on = [f for f in on.summary["folds"]["list"] if f["complete"]]
     assert len(folds_on) == len(folds_off) >= 3
