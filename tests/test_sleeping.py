@@ -253,8 +253,8 @@ def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     (measured: up to 37 of 393 particles, on 268 of 399 frames; little, since a layer that
     lies on another is not stuck and keeps the one under it awake), and the folds are
     those of the run without it.  The same touchdowns on the same surfaces (ground /
-    pile), within a frame (measured: at the same frames); l_f to the particle; w_f and h_f within 0.01 l_c (a0 / 12:
-    measured 1.2e-4 on w_f, 1.9e-3 on h_f of the small start-up fold, 1e-4 on the others;
+    pile), within a frame (measured: at the same frames); l_f to the particle; w_f and
+    h_f within 0.01 l_c (a0 / 12: measured 1.2e-4 on w_f, 1.9e-3 on h_f of the small start-up fold, 1e-4 on the others;
     the same run started at a tilt larger by 1e-9 differs by 2e-2 l_c in w_f, so the
     tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
     The budget closes as without sleeping (what sleeping stopped is booked: residual
