@@ -259,7 +259,8 @@ def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
     The budget closes as without sleeping (what sleeping stopped is booked: residual
     3.30e-3 of the input on, 3.34e-3 off, the fast method's self-contact dashpot error,
-    docs/ground.md); self-contact holds in both (gaps > 0.5 h, no crossings)."""
+    docs/ground.md); self-contact holds in both (gaps > 0.5 h, no crossings).  The
+    measurements: bench/sleeping_with_stacking.py."""
     (off, b_off), (on, b_on) = _stacking_on_the_belt(False), _stacking_on_the_belt(True)
     assert max(b_off) == 0 and max(b_on) >= 20 and sum(b > 0 for b in b_on) > len(b_on) / 2
     p_off, p_on = off.summary["folds"]["pile"], on.summary["folds"]["pile"]
