@@ -131,14 +131,16 @@ def test_without_the_pile_the_same_frames_measure_from_the_ground():
 
 @pytest.fixture(scope="module")
 def stacked_run(tmp_path_factory):
-    """A coarse real run of the dynamic case with self-contact, 30 l_c fed (~1 min)."""
+    """A coarse real run of the dynamic case with self-contact, 45 l_c fed (~1.5 min): its
+    third fold lands on the pile (at 30 l_c, since the fast stage's friction fallback of
+    c374976, its touchdowns were all on the ground)."""
     from sheetfold import config
     from sheetfold.simulation import simulate
 
     out = tmp_path_factory.mktemp("stacked")
     problem = config.load(DYNAMIC, [
-        "numerics.method=\"fast\"", "numerics.spacing_lc=0.125", "run.frames=300",
-        "run.fed_length_lc=30", "sheet.self_contact=true"])
+        "numerics.method=\"fast\"", "numerics.spacing_lc=0.125", "run.frames=450",
+        "run.fed_length_lc=45", "sheet.self_contact=true"])
     simulate(problem, out, analyse=fa.summarise_run)
     return out, json.loads((out / "summary.json").read_text()), problem
 
