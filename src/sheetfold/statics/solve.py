@@ -1,0 +1,126 @@
+"""Equilibrium on the constrained space: Newton on the free particles' degrees of freedom.
+
+A particle is free, held (the feed) or landed (stuck: x and y fixed where it touched
+down).  The held and landed ones are fixed, so the constrained problem is the energy of
+:mod:`.energy` over the free particles' coordinates.  The Newton step solves the banded
+Hessian by Cholesky; where the Hessian is not positive definite (near a limit point, on
+the way to another branch) it is shifted until it is (a modified Newton step: a descent
+direction), and every step is cut to a trust length and an energy-decreasing line search,
+so the iteration only converges to equilibria with a positive semi-definite constrained
+Hessian.  :func:`is_stable` is the stability check (Cholesky succeeds).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .energy import Chain, energy, gradient, hessian
+
+#: half-bandwidth of the Hessian in the x0, y0, x1, y1, ... ordering
+BAND = 5
+
+
+class NoEquilibrium(RuntimeError):
+    """Newton found no equilibrium within its iterations."""
+
+
+@dataclass
+class Solved:
+    pos: np.ndarray  #: the equilibrium
+    iterations: int
+    shifted: int  #: Newton steps that met an indefinite Hessian
+    residual: float  #: max |dE/dr| over the free coordinates / particle weight
+
+
+def free_dofs(free: np.ndarray) -> np.ndarray:
+    idx = np.flatnonzero(free)
+    return np.column_stack([2 * idx, 2 * idx + 1]).ravel()
+
+
+def _banded(c: Chain, pos: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """The constrained Hessian in LAPACK's upper banded form."""
+    h = hessian(c, pos)[dofs][:, dofs].tocoo()
+    keep = (h.col >= h.row) & (h.col - h.row <= BAND)
+    ab = np.zeros((BAND + 1, len(dofs)))
+    np.add.at(ab, (BAND + h.row[keep] - h.col[keep], h.col[keep]), h.data[keep])
+    return ab
+
+
+def _cholesky(ab: np.ndarray, shift: float) -> np.ndarray | None:
+    m = ab.copy()
+    m[BAND] += shift
+    try:
+        return sla.cholesky_banded(m, lower=False)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def is_stable(c: Chain, pos: np.ndarray, free: np.ndarray) -> bool:
+    """Whether the constrained Hessian is positive definite at ``pos``."""
+    dofs = free_dofs(free)
+    return not len(dofs) or _cholesky(_banded(c, pos, dofs), 0.0) is not None
+
+
+def _newton_direction(c: Chain, pos: np.ndarray, dofs: np.ndarray, g: np.ndarray
+                      ) -> tuple[np.ndarray, bool]:
+    """The (shifted if need be) Newton direction and whether it was shifted."""
+    ab = _banded(c, pos, dofs)
+    scale = float(np.abs(ab[BAND]).max())
+    shift, factor = 0.0, _cholesky(ab, 0.0)
+    while factor is None:
+        shift = 1e-8 * scale if shift == 0.0 else 10.0 * shift
+        factor = _cholesky(ab, shift)
+    return -sla.cho_solve_banded((factor, False), g), shift > 0.0
+
+
+def _line_search(c: Chain, pos: np.ndarray, dofs: np.ndarray, g: np.ndarray,
+                 step: np.ndarray, trust: float) -> np.ndarray:
+    """pos + alpha step, alpha <= 1 cut to the trust length and until the energy drops
+    (Armijo; within round-off of the energy near convergence)."""
+    alpha = min(1.0, trust / max(float(np.abs(step).max()), 1e-300))
+    e0 = energy(c, pos)
+    slope = float(g @ step)
+    flat = pos.ravel()
+    for _ in range(40):
+        trial = flat.copy()
+        trial[dofs] += alpha * step
+        trial = trial.reshape(pos.shape)
+        if energy(c, trial) <= e0 + 1e-4 * alpha * slope + 1e-13 * abs(e0):
+            return trial
+        alpha *= 0.5
+    return trial
+
+
+def roundoff_floor(c: Chain, pos: np.ndarray) -> float:
+    """The force [particle weights] a spring makes of one rounding of the coordinates:
+    ``k_a eps max|r|``, times 16; no iteration can get the residual much below it."""
+    return 16.0 * np.finfo(float).eps * c.k_a * float(np.abs(pos).max()) / c.weight
+
+
+def equilibrium(c: Chain, pos: np.ndarray, free: np.ndarray, *, tol: float = 1e-9,
+                max_iter: int = 200, trust: float | None = None) -> Solved:
+    """The equilibrium nearest ``pos`` (descent from it) with the non-free particles fixed.
+
+    Converged when every free coordinate's force is below ``tol`` particle weights, or
+    below the round-off floor :func:`roundoff_floor` where that is higher.
+    """
+    dofs = free_dofs(free)
+    pos = np.array(pos, dtype=float)
+    trust = 0.25 * c.a0 if trust is None else trust
+    shifted = 0
+    tol = max(tol, roundoff_floor(c, pos))
+    for it in range(max_iter + 1):
+        g = gradient(c, pos).ravel()[dofs]
+        res = float(np.abs(g).max()) / c.weight if len(dofs) else 0.0
+        if res < tol:
+            return Solved(pos, it, shifted, res)
+        if it == max_iter:
+            break
+        step, was_shifted = _newton_direction(c, pos, dofs, g)
+        shifted += was_shifted
+        pos = _line_search(c, pos, dofs, g, step, trust)
+    raise NoEquilibrium(f"no equilibrium after {max_iter} Newton steps "
+                        f"(force {res:.3g} particle weights)")
