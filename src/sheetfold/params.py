@@ -271,7 +271,8 @@ class Numerics:
 
     method: str = key("reference", "-",
                       "time integrator: reference (the paper's), implicit-euler, "
-                      "implicit-verlet, implicit-midpoint (= fast) (docs/methods.md)")
+                      "implicit-verlet, implicit-midpoint (= fast) (docs/methods.md); "
+                      "quasistatic: a path of equilibria (docs/quasistatic.md)")
     #: the text is the methods' own rules' (timestep.RULES)
     dt: float | None = key(
         None, "s", f"time step, or \"{AUTO}\": {RULES['reference'].describe()} (reference); "

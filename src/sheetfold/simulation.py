@@ -34,6 +34,7 @@ from .forces.air import Air
 from .forces.contact import Ground
 from .interrupts import STOP_SIGNALS
 from .model import Model, Setup, build
+from .timestep import STATIC_METHOD
 from .params import (FREE_CHAIN_FEED, MAX_BENDING_ANGLE, Numerics, ParameterError, Problem,
                      Sheet, derive)
 
@@ -273,6 +274,9 @@ def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, 
                        n_particles=None)
     surface = surface or Ground()
     d = derive(sheet, FREE_CHAIN_FEED, numerics, ground=ground, surface=surface)
+    if numerics.method == STATIC_METHOD:
+        raise ParameterError("numerics.method", numerics.method, "a time integrator",
+                             "the quasistatic method follows fed sheets only (sheetfold run)")
     method = METHODS[numerics.method]
     if dt is None:
         dt = numerics.dt or method.auto_dt(d)
@@ -347,6 +351,8 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     ``analyse(out, frames, summary)`` returns entries merged into the summary (fold
     analysis); ``on_frame(state)`` is called after each frame.
     """
+    if problem.numerics.method == STATIC_METHOD:
+        return _static_result(problem, out, analyse)
     method = METHODS[problem.numerics.method]
     out = Path(out) if out is not None else None
     if sleeping_off(problem):
@@ -415,6 +421,19 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     if status == "unstable":
         raise UnstableRunError(msg, result)
     return result
+
+
+def _static_result(problem: Problem, out: Path | str | None, analyse) -> Result:
+    """A ``quasistatic`` run (:mod:`.statics.run`): its final state as a Result's."""
+    from .statics.run import simulate_static
+
+    summary, frames, pos = simulate_static(problem, out, analyse=analyse)
+    _, c, model = feeding.initial_state(problem)
+    s = st.State.allocate(pos, np.zeros_like(pos), np.zeros(len(pos), dtype=np.uint8),
+                          len(pos), ledger_size=len(model.ledger),
+                          history_rows=model.history_rows)
+    return Result("completed", summary["message"], s, c, model, frames, summary,
+                  Path(out) if out is not None else None)
 
 
 def _resumed(ck, model: Model, clock: _Clock) -> tuple[st.State, float]:

@@ -79,6 +79,27 @@ class BendingBound:
                 f"kicks' stability limit and a0 / ({self.feed_steps} V0)")
 
 
+@dataclass(frozen=True)
+class Static:
+    """The quasistatic method's "step": none in time.  Its path advances the fed length by
+    a0 / STATIC_STEPS per step (:mod:`sheetfold.statics`); dt is that step over V0, the
+    time the frames are stamped with."""
+
+    steps_per_particle: int = 4
+
+    def auto(self, d) -> float:
+        return BendingBound.feed_limit(d) / self.steps_per_particle
+
+    def limit(self, d) -> tuple[float, str]:
+        return math.inf, "the quasistatic method has no time step"
+
+    def describe(self) -> str:
+        return f"none (a path of equilibria, a0 / {self.steps_per_particle} of fed length a step)"
+
+
+#: the equilibrium-continuation method's name (docs/quasistatic.md)
+STATIC_METHOD = "quasistatic"
+
 #: ``[numerics] method`` -> its rule.  "fast" names the fastest method that meets the
 #: accuracy contract (docs/methods.md, "Choosing fast").
 RULES = {
@@ -92,6 +113,7 @@ RULES = {
     "implicit-midpoint": BendingBound("implicit-midpoint", 1.0 / 8.0),
 }
 RULES["fast"] = RULES["implicit-midpoint"]
+RULES[STATIC_METHOD] = Static()
 
 #: The method names ``[numerics] method`` accepts.
 METHOD_NAMES = tuple(RULES)

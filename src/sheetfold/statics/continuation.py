@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .energy import Chain, gradient
-from .solve import NoEquilibrium, Solved, equilibrium, is_stable
+from .solve import (NoEquilibrium, Solved, equilibrium, gravitobending_length, is_stable,
+                    proximal_step)
 
 FREE, HELD, LANDED = 0, 1, 2
 
@@ -65,7 +66,7 @@ def _held_moved(path: Path, pos: np.ndarray, dL: float) -> np.ndarray:
     return new
 
 
-def _land(path: Path, pos: np.ndarray) -> bool:
+def land(path: Path, pos: np.ndarray) -> bool:
     """Land the free particles at or below the ground; whether any did."""
     down = np.flatnonzero((path.status == FREE) & (pos[:, 1] <= 0.0))
     for i in down:
@@ -85,63 +86,129 @@ def _release(path: Path, tol: float) -> bool:
     return bool(len(pull))
 
 
-def _settle(path: Path, pos: np.ndarray, tol: float) -> Solved:
-    """Equilibrium with a consistent active set (landings and releases) from ``pos``."""
-    for _ in range(100):
-        # a jump to another branch may take many trust-length steps
-        sol = equilibrium(path.chain, pos, path.free, tol=tol, max_iter=5000)
-        path.newton += sol.iterations
-        pos = sol.pos
-        path.pos = pos
-        if _land(path, pos):
+def _deep(path: Path, pos: np.ndarray, penetration: float) -> bool:
+    return float(-pos[path.free, 1].min(initial=0.0)) > penetration
+
+
+def _settle(path: Path, pos: np.ndarray, tol: float, penetration: float) -> Solved | None:
+    """Equilibrium with a consistent active set (landings and releases) from ``pos``; where
+    Newton meets an indefinite Hessian or goes through the ground, the sheet snaps:
+    :func:`relax` (returns None then)."""
+    for _ in range(1000):
+        try:
+            sol = equilibrium(path.chain, pos, path.free, tol=tol, max_iter=60)
+            path.newton += sol.iterations
+            snap = bool(sol.shifted) or _deep(path, sol.pos, penetration)
+        except NoEquilibrium:
+            snap = True
+        if snap:
+            relax(path, pos, tol, penetration)
+            return None
+        pos = path.pos = sol.pos
+        if land(path, pos):
             continue
         if not _release(path, 10 * tol):
             return sol
     raise NoEquilibrium("the ground's active set does not settle")
 
 
-def _unstable_escape(path: Path, tol: float) -> None:
-    """A saddle reached exactly: push off it along a small random direction and descend."""
+def _polished(path: Path, pos: np.ndarray, tol: float, penetration: float) -> bool:
+    """Newton from a resting flow state: whether it converged on a stable branch with a
+    consistent active set (then ``path.pos`` is the equilibrium)."""
+    try:
+        sol = equilibrium(path.chain, pos, path.free, tol=tol, max_iter=30)
+    except NoEquilibrium:
+        return False
+    if sol.shifted or _deep(path, sol.pos, penetration):
+        return False
+    path.pos = sol.pos
+    path.residual = max(path.residual, sol.residual)
+    return not land(path, path.pos) and not _release(path, 10 * tol)
+
+
+def relax(path: Path, pos: np.ndarray, tol: float, penetration: float) -> None:
+    """A snap: the overdamped flow ``mu dx/dt = -dE/dx`` (mu the same drag on every
+    particle, so a drag per length: the flow has a continuum limit) from ``pos`` by
+    backward-Euler steps, the ground's active set updated after each (a step that goes
+    deeper than ``penetration`` is halved: particles land where they reach the ground),
+    until Newton from the state reached converges without meeting an indefinite Hessian."""
+    c = path.chain
+    unit = c.weight / gravitobending_length(c)  # drag [N/m] of a step of unit flow time
+    tau = 1e-3
+    for _ in range(100000):
+        new = proximal_step(c, pos, path.free, unit / tau, tol=tol)
+        if new is None or (_deep(path, new, penetration) and tau > 1e-9):
+            tau *= 0.5
+            continue
+        moved = float(np.abs(new - pos).max())
+        pos = path.pos = new
+        path.newton += 1
+        if land(path, pos) or _release(path, 10 * tol):
+            tau = min(tau, 1e-3)
+            continue
+        tau = min(2.0 * tau, 1e6)
+        if moved < 1e-3 * c.a0:
+            if _polished(path, pos, tol, penetration):
+                return
+            pos = path.pos
+    raise NoEquilibrium("the snap did not come to rest")
+
+
+def _unstable_escape(path: Path, tol: float, penetration: float) -> None:
+    """A saddle reached exactly: push off it along a small random direction and relax."""
     rng = np.random.default_rng(len(path.landings))
     pos = path.pos.copy()
     pos[path.free] += 1e-6 * path.chain.a0 * rng.standard_normal((int(path.free.sum()), 2))
-    _settle(path, pos, tol)
+    relax(path, pos, tol, penetration)
 
 
 def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: float,
             tol: float, min_step: float) -> tuple[float, np.ndarray]:
-    """One accepted step of at most ``dL`` (halved until no particle goes more than
-    ``penetration`` below the ground); returns the step taken and the new secant
+    """One accepted step of at most ``dL`` (halved until Newton converges on the branch
+    without going more than ``penetration`` below the ground, down to ``min_step``; below
+    that the sheet snaps, :func:`relax`); returns the step taken and the new secant
     velocity d pos / dL."""
     while True:
-        pos = _held_moved(path, path.pos, dL)
+        moved = _held_moved(path, path.pos, dL)
+        pos = moved.copy()
         if velocity is not None:
             pos[path.free] += dL * velocity[path.free]
         try:
-            sol = equilibrium(path.chain, pos, path.free, tol=tol)
-            deep = float(-sol.pos[path.free, 1].min(initial=0.0)) > penetration
+            sol = equilibrium(path.chain, pos, path.free, tol=tol, max_iter=60)
+            ok = not sol.shifted and not _deep(path, sol.pos, penetration)
         except NoEquilibrium:
-            sol, deep = None, True
-        if deep and dL > min_step:
-            dL *= 0.5
-            continue
-        break
+            ok = False
+        if ok or dL <= min_step:
+            break
+        dL *= 0.5
     old = path.pos
-    path.newton += sol.iterations if sol is not None else 0
     path.fed += dL
-    sol = _settle(path, sol.pos if sol is not None else pos, tol)
+    settled = None
+    if ok:
+        path.newton += sol.iterations
+        settled = _settle(path, sol.pos, tol, penetration)
+    else:
+        relax(path, moved, tol, penetration)
     if not is_stable(path.chain, path.pos, path.free):
-        _unstable_escape(path, tol)
-    moved = float(np.abs(path.pos - old).max())
-    if sol.shifted or moved > 20.0 * dL:
-        path.jumps.append({"fed": path.fed, "moved": moved, "shifted_steps": sol.shifted})
-    path.residual = max(path.residual, sol.residual)
+        _unstable_escape(path, tol, penetration)
+        settled = None
+    if settled is None:
+        path.jumps.append({"fed": path.fed,
+                           "moved": float(np.abs(path.pos[:len(old)] - old).max())})
+    else:
+        path.residual = max(path.residual, settled.residual)
+    _friction(path)
+    return dL, (path.pos - old) / dL
+
+
+def _friction(path: Path) -> None:
+    """The largest |R_x| / R_y a stuck particle has needed (a Coulomb law's mu_s would
+    have to exceed it for no slip)."""
     r = path.reactions()
     on = (path.status == LANDED) & (r[:, 1] > 0.0)
     if on.any():
         ratio = float(np.max(np.abs(r[on, 0]) / r[on, 1]))
         path.max_friction_ratio = max(path.max_friction_ratio, ratio)
-    return dL, (path.pos - old) / dL
 
 
 def insert_if_due(path: Path) -> bool:

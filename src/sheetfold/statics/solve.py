@@ -124,3 +124,34 @@ def equilibrium(c: Chain, pos: np.ndarray, free: np.ndarray, *, tol: float = 1e-
         pos = _line_search(c, pos, dofs, g, step, trust)
     raise NoEquilibrium(f"no equilibrium after {max_iter} Newton steps "
                         f"(force {res:.3g} particle weights)")
+
+
+def gravitobending_length(c: Chain) -> float:
+    """l_c = (EI / (weight per length))^(1/3) of the chain."""
+    return (c.k_b * c.a0 / c.weight) ** (1.0 / 3.0)
+
+
+def proximal_step(c: Chain, pos: np.ndarray, free: np.ndarray, shift: float, *,
+                  tol: float = 1e-9, max_iter: int = 30) -> np.ndarray | None:
+    """One backward-Euler step of the overdamped flow ``shift (x - x0) = -dE/dx`` from
+    ``pos`` (the free coordinates; ``shift`` a drag per particle over the step, N/m), by
+    Newton; None where its Hessian ``H + shift`` is not positive definite or Newton does
+    not converge (take a smaller step)."""
+    dofs = free_dofs(free)
+    x0 = pos.ravel()[dofs].copy()
+    pos = np.array(pos, dtype=float)
+    tol = max(tol, roundoff_floor(c, pos))
+    for _ in range(max_iter):
+        g = gradient(c, pos).ravel()[dofs] + shift * (pos.ravel()[dofs] - x0)
+        if float(np.abs(g).max()) < tol * c.weight:
+            return pos
+        factor = _cholesky(_banded(c, pos, dofs), shift)
+        if factor is None:
+            return None
+        step = -sla.cho_solve_banded((factor, False), g)
+        if float(np.abs(step).max()) > 0.25 * c.a0:
+            return None
+        flat = pos.ravel()
+        flat[dofs] += step
+        pos = flat.reshape(pos.shape)
+    return None

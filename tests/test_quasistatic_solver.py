@@ -1,0 +1,198 @@
+"""The quasistatic method (sheetfold.statics): the energy's derivatives, equilibria against
+closed forms and an elastica BVP, the fed path's first fold against Mahadevan & Keller,
+and the inputs it refuses."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_bvp, trapezoid
+
+from sheetfold import config
+from sheetfold.checks import ParameterError
+from sheetfold.forces import axial, bending
+from sheetfold.statics.energy import Chain, _hinge_blocks, energy, gradient, hessian
+from sheetfold.statics.solve import equilibrium, roundoff_floor
+from sheetfold.studies import paper
+
+EXAMPLE = "examples/quasistatic.toml"
+
+
+def _random_chain(n=8, seed=1):
+    rng = np.random.default_rng(seed)
+    angles = np.cumsum(rng.normal(scale=0.6, size=n - 1))
+    steps = 0.1 * (1 + 0.05 * rng.normal(size=n - 1))[:, None] * np.column_stack(
+        [np.cos(angles), np.sin(angles)])
+    return np.vstack([[0.0, 0.3], [0.0, 0.3] + np.cumsum(steps, axis=0)])
+
+
+def test_gradient_and_hessian_are_the_energys_derivatives():
+    c = Chain(a0=0.1, k_a=50.0, k_b=0.3, weight=0.02)
+    pos = _random_chain()
+    eps = 1e-6
+    flat = pos.ravel()
+    fd_g, fd_h = np.zeros(flat.size), np.zeros((flat.size, flat.size))
+    for k in range(flat.size):
+        up, dn = flat.copy(), flat.copy()
+        up[k] += eps
+        dn[k] -= eps
+        up, dn = up.reshape(pos.shape), dn.reshape(pos.shape)
+        fd_g[k] = (energy(c, up) - energy(c, dn)) / (2 * eps)
+        fd_h[k] = (gradient(c, up) - gradient(c, dn)).ravel() / (2 * eps)
+    g, h = gradient(c, pos).ravel(), hessian(c, pos).toarray()
+    assert np.abs(fd_g - g).max() < 1e-6 * np.abs(g).max()
+    assert np.abs(fd_h - h).max() < 1e-6 * np.abs(h).max()
+
+
+def test_the_energy_is_the_dynamic_models():
+    """Springs and hinges as forces/axial.py and forces/bending.py store them (the
+    compiled energies), gravity m g y, hinge Hessians as bending.hinge_stiffness."""
+    c = Chain(a0=0.1, k_a=50.0, k_b=0.3, weight=0.02)
+    pos = _random_chain(10, seed=3)
+    ka = axial.Constants(c.a0, c.k_a, 0.0)
+    kb = bending.Constants(c.a0, 1.0 / c.a0, c.k_b, 0.0, 0.0)
+    dynamic = axial.energy(ka, pos, len(pos)) + bending.energy(kb, pos, len(pos)) \
+        + c.weight * pos[:, 1].sum()
+    assert energy(c, pos) == pytest.approx(dynamic, rel=1e-7)  # bending's atan: 4e-8 rad
+    blocks = _hinge_blocks(c, pos)
+    for i in (0, 4, 7):
+        np.testing.assert_allclose(blocks[i], bending.hinge_stiffness(kb, pos[i:i + 3]),
+                                   rtol=1e-12, atol=1e-9)
+
+
+def _cantilever(n_free, load):
+    """A horizontal cantilever clamped by two held particles, n_free free ones, under its
+    own weight: the chain, the start and the free mask.  ``load`` = q L^3 / EI."""
+    length, k_b = 1.0, 1.0
+    a0 = length / n_free
+    q = load * k_b / length**3
+    c = Chain(a0=a0, k_a=1e6 * k_b / a0**2, k_b=k_b, weight=q * a0)
+    pos = np.column_stack([a0 * np.arange(-1, n_free + 1), np.zeros(n_free + 2)])
+    free = np.ones(n_free + 2, bool)
+    free[:2] = False
+    return c, pos, free
+
+
+def test_cantilever_small_deflection_is_the_beams():
+    """q L^4 / (8 EI) within the lumping's O(a0/L) (the discrete chain's own linear
+    solution, sum over hinges of theta_i times its lever, within 1e-4)."""
+    n, load = 100, 1e-3
+    c, pos, free = _cantilever(n, load)
+    sol = equilibrium(c, pos, free)
+    tip = -sol.pos[-1, 1]
+    # discrete: hinge i (particle i = 1..n) carries M_i = m g a0 K (K + 1) / 2, K = n + 1 - i
+    k = n + 1 - np.arange(1, n + 1)
+    theta = c.weight * c.a0 * k * (k + 1) / 2 * c.a0 / c.k_b
+    slopes = np.cumsum(theta)  # segment i -> i + 1 turned by the hinges up to i
+    discrete = c.a0 * slopes.sum()
+    assert tip == pytest.approx(discrete, rel=1e-4)
+    beam = load / 8.0  # q L^4 / (8 EI), L = EI = 1
+    assert tip == pytest.approx(beam, rel=3.0 / n)
+    assert sol.residual < max(1e-9, roundoff_floor(c, sol.pos))
+
+
+def _elastica_tip(load):
+    """Tip deflection of the heavy inextensible cantilever: EI theta'' = q (L - s) cos theta,
+    theta(0) = 0, theta'(L) = 0 (L = EI = 1)."""
+    s = np.linspace(0.0, 1.0, 401)
+
+    def rhs(s, u):
+        return np.vstack([u[1], -load * (1.0 - s) * np.cos(u[0])])
+
+    sol = solve_bvp(rhs, lambda a, b: np.array([a[0], b[1]]), s,
+                    np.zeros((2, s.size)), tol=1e-10, max_nodes=100000)
+    assert sol.success
+    return -trapezoid(np.sin(sol.sol(s)[0]), s)
+
+
+def test_heavy_cantilever_large_deflection_is_the_elasticas():
+    """q L^3 / EI = 5 (tip slope ~ 50 deg): the chain's tip deflection converges to the
+    elastica's at first order in a0 (lumped weights); its Richardson extrapolation from
+    n = 40, 80 agrees with the BVP to 0.1 %, n = 80 alone to 2 %."""
+    load = 5.0
+    tips = {}
+    for n in (40, 80):
+        c, pos, free = _cantilever(n, load)
+        tips[n] = -equilibrium(c, pos, free).pos[-1, 1]
+    exact = _elastica_tip(load)
+    assert exact > 0.45  # large deflection (small-deflection theory: 0.625)
+    assert tips[80] == pytest.approx(exact, rel=0.02)
+    assert 2 * tips[80] - tips[40] == pytest.approx(exact, rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def coarse_run(tmp_path_factory):
+    """The example's quasistatic path at a0 = 0.1 l_c through sheetfold's run code."""
+    from sheetfold.analysis.folds import summarise_run
+    from sheetfold.simulation import simulate
+
+    out = tmp_path_factory.mktemp("qs")
+    problem = config.load(EXAMPLE, ['numerics.method="quasistatic"'])
+    result = simulate(problem, out, analyse=summarise_run)
+    return result, json.loads((out / "summary.json").read_text())
+
+
+def test_path_is_in_equilibrium(coarse_run):
+    """Every accepted state met the tolerance (or the round-off floor); at the end the
+    free particles' forces vanish and the ground only pushes."""
+    from sheetfold.statics.path import chain_of
+
+    result, summary = coarse_run
+    qs = summary["quasistatic"]
+    problem = config.load(EXAMPLE, ['numerics.method="quasistatic"'])
+    c = chain_of(problem)
+    pos = result.positions
+    assert qs["max_residual_weights"] <= max(1e-9, roundoff_floor(c, pos))
+    g = gradient(c, pos)
+    on = pos[:, 1] == 0.0
+    held = np.zeros(len(pos), bool)
+    held[-2:] = True
+    assert np.abs(g[~on & ~held]).max() < 1e-4 * c.weight
+    assert g[on, 1].min() > -1e-6 * c.weight  # the ground's reaction dE/dy >= 0
+
+
+def test_coarse_fold_is_mahadevan_kellers(coarse_run):
+    """At a0 = 0.1 l_c w_f = 3.2448, h_f = 0.9035 (docs/quasistatic.md: +0.38 %, -0.34 %
+    against MK, converging as a0 falls); the tolerance 0.6 % holds that and fails the
+    dynamic runs' spread (3.10 - 3.26)."""
+    _, summary = coarse_run
+    fold = summary["quasistatic"]["first_fold"]
+    assert fold["closed"]
+    c6 = fold["curve6"]
+    assert c6["width_from_feed_lc"] == pytest.approx(paper.MK_WIDTH_LC, rel=0.006)
+    assert c6["fold_height_lc"] == pytest.approx(paper.MK_HEIGHT_LC, rel=0.006)
+    assert set(fold["curves"]) == {"1", "2", "3", "4", "5", "6"}
+    listed = summary["folds"]["list"]
+    assert listed and listed[0]["last_particle"] == fold["closing_particle"]
+
+
+@pytest.mark.slow
+def test_fine_fold_is_mahadevan_kellers_within_0_3_percent():
+    from sheetfold.simulation import simulate
+
+    problem = config.load(EXAMPLE, ['numerics.method="quasistatic"',
+                                    "numerics.spacing_lc=0.025", "run.fed_length_lc=8.8"])
+    c6 = simulate(problem).summary["quasistatic"]["first_fold"]["curve6"]
+    assert c6["width_from_feed_lc"] == pytest.approx(paper.MK_WIDTH_LC, rel=0.003)
+    assert c6["fold_height_lc"] == pytest.approx(paper.MK_HEIGHT_LC, rel=0.003)
+
+
+@pytest.mark.parametrize("key, value", [
+    ("sheet.rheology", '"maxwell"'), ("sheet.self_contact", "true"),
+    ("ground.belt_speed", "0.1"), ("numerics.bending_form", '"paper"'),
+    ("feed.carriage_speed", "0.01")])
+def test_unsupported_inputs_are_refused_by_key(key, value):
+    from sheetfold.simulation import simulate
+
+    extra = ["sheet.relaxation_time=0.01"] if value == '"maxwell"' else []
+    try:
+        problem = config.load(EXAMPLE, ['numerics.method="quasistatic"', f"{key}={value}",
+                                        *extra])
+    except ParameterError as e:  # refused by the parameters already: also by the key
+        assert key in str(e)
+        return
+    with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
+        simulate(problem)
