@@ -72,10 +72,11 @@ def _write_frames(sink, frames: qpath.Frames, c: Chain, v0: float) -> None:
         sink.append(fed / v0, pos, np.zeros_like(pos), _stored(c, pos))
 
 
-def _report(path: qpath.Path, frames: qpath.Frames, problem: Problem) -> dict[str, Any]:
+def _report(path: qpath.Path, fold: dict[str, Any]) -> dict[str, Any]:
     """The ``quasistatic`` entry of the summary."""
-    l_c = problem.derived.gravitobending_length
-    fold = first_fold(frames, path.landings, path.chain.a0, l_c)
+    from .solve import gravitobending_length
+
+    l_c = gravitobending_length(path.chain)
     if fold.get("closed"):
         from ..studies import paper
 
@@ -99,7 +100,7 @@ def _report(path: qpath.Path, frames: qpath.Frames, problem: Problem) -> dict[st
 
 
 def _summary(problem: Problem, path: qpath.Path, frames: qpath.Frames, wall: float,
-             tds: list[tuple[float, int, float]]) -> dict[str, Any]:
+             tds: list[tuple[float, int, float]], fold: dict[str, Any]) -> dict[str, Any]:
     v0 = problem.feed.speed
     return {
         "sheetfold_version": __version__, "status": "completed",
@@ -113,8 +114,28 @@ def _summary(problem: Problem, path: qpath.Path, frames: qpath.Frames, wall: flo
         "energy": _stored(path.chain, path.pos),
         "folds": {"touchdowns": len(tds), "touchdown_times": [f / v0 for f, _, _ in tds],
                   "touchdown_particles": [i for _, i, _ in tds]},
-        "quasistatic": _report(path, frames, problem),
+        "quasistatic": _report(path, fold),
     }
+
+
+def follow_problem(problem: Problem, *, settle_lc: float | None = None
+                   ) -> tuple[qpath.Path, qpath.Frames, dict[str, Any]]:
+    """The path of ``problem`` to its fed length, or to ``settle_lc`` l_c past the first
+    fold's closing touchdown if that comes first: the path, its frames, its first fold."""
+    from .fold import touchdowns
+
+    refuse_unsupported(problem)
+    l_c = problem.derived.gravitobending_length
+    path = qpath.start(problem)
+    fed_total = _fed_total(problem)
+
+    def settled(p: qpath.Path) -> bool:
+        tds = touchdowns(p.landings, p.chain.a0, l_c)
+        return bool(tds) and p.fed >= tds[0][0] + settle_lc * l_c
+
+    frames = qpath.follow(path, fed_total, every=fed_total / problem.run.frames,
+                          stop=settled if settle_lc is not None else None)
+    return path, frames, first_fold(frames, path.landings, path.chain.a0, l_c)
 
 
 def simulate_static(problem: Problem, out: Path | str | None = None, *,
@@ -126,15 +147,12 @@ def simulate_static(problem: Problem, out: Path | str | None = None, *,
     from ..simulation import _open_outputs
     from .fold import touchdowns
 
-    refuse_unsupported(problem)
     out = Path(out) if out is not None else None
     start = _time.monotonic()
-    path = qpath.start(problem)
-    fed_total = _fed_total(problem)
-    frames = qpath.follow(path, fed_total, every=fed_total / problem.run.frames)
+    path, frames, fold = follow_problem(problem)
     wall = _time.monotonic() - start
     tds = touchdowns(path.landings, path.chain.a0, problem.derived.gravitobending_length)
-    summary = _summary(problem, path, frames, wall, tds)
+    summary = _summary(problem, path, frames, wall, tds, fold)
     v0 = problem.feed.speed
     t_td = np.array([f / v0 for f, _, _ in tds])
     i_td = np.array([i for _, i, _ in tds], dtype=np.int64)

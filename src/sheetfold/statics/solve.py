@@ -96,8 +96,8 @@ def _line_search(c: Chain, pos: np.ndarray, dofs: np.ndarray, g: np.ndarray,
 
 def roundoff_floor(c: Chain, pos: np.ndarray) -> float:
     """The force [particle weights] a spring makes of one rounding of the coordinates:
-    ``k_a eps max|r|``, times 16; no iteration can get the residual much below it."""
-    return 16.0 * np.finfo(float).eps * c.k_a * float(np.abs(pos).max()) / c.weight
+    ``k_a eps max|r|``, times 4; no iteration can get the residual much below it."""
+    return 4.0 * np.finfo(float).eps * c.k_a * float(np.abs(pos).max()) / c.weight
 
 
 def equilibrium(c: Chain, pos: np.ndarray, free: np.ndarray, *, tol: float = 1e-9,
