@@ -48,6 +48,7 @@ class Path:
     newton: int = 0  #: Newton iterations so far
     residual: float = 0.0  #: largest equilibrium residual met [particle weights]
     max_friction_ratio: float = 0.0  #: max |R_x| / R_y over landed particles
+    max_contact_ratio: float = 0.0  #: max |sum R_x| / sum R_y over the landed sheet
 
     @property
     def free(self) -> np.ndarray:
@@ -203,12 +204,14 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
 
 def _friction(path: Path) -> None:
     """The largest |R_x| / R_y a stuck particle has needed (a Coulomb law's mu_s would
-    have to exceed it for no slip)."""
+    have to exceed it for no slip there), and the same for the landed sheet as a whole."""
     r = path.reactions()
     on = (path.status == LANDED) & (r[:, 1] > 0.0)
     if on.any():
         ratio = float(np.max(np.abs(r[on, 0]) / r[on, 1]))
         path.max_friction_ratio = max(path.max_friction_ratio, ratio)
+        whole = float(abs(r[on, 0].sum()) / r[on, 1].sum())
+        path.max_contact_ratio = max(path.max_contact_ratio, whole)
 
 
 def insert_if_due(path: Path) -> bool:

@@ -84,7 +84,10 @@ def _segment_blocks(c: Chain, pos: np.ndarray) -> np.ndarray:
     e = t / length[:, None]
     ee = np.einsum("ni,nj->nij", e, e)
     k = c.k_a * (ee + (1.0 - c.a0 / length)[:, None, None] * (np.eye(2)[None] - ee))
-    return np.block([[k, -k], [-k, k]])
+    out = np.empty((len(k), 4, 4))
+    out[:, :2, :2] = out[:, 2:, 2:] = k
+    out[:, :2, 2:] = out[:, 2:, :2] = -k
+    return out
 
 
 def _hinge_blocks(c: Chain, pos: np.ndarray) -> np.ndarray:
@@ -95,24 +98,39 @@ def _hinge_blocks(c: Chain, pos: np.ndarray) -> np.ndarray:
     g1, h1 = _direction_derivatives(t[:-1])
     g2, h2 = _direction_derivatives(t[1:])
     grad = np.concatenate([g1, -g1 - g2, g2], axis=1)
-    z = np.zeros_like(h1)
-    hess = np.block([[-h1, h1, z], [h1, -h1 + h2, -h2], [z, -h2, h2]])
+    hess = np.zeros((len(theta), 6, 6))
+    hess[:, :2, :2], hess[:, :2, 2:4] = -h1, h1
+    hess[:, 2:4, :2], hess[:, 2:4, 2:4], hess[:, 2:4, 4:] = h1, h2 - h1, -h2
+    hess[:, 4:, 2:4], hess[:, 4:, 4:] = -h2, h2
     return c.k_b / c.a0 * (np.einsum("ni,nj->nij", grad, grad) + theta[:, None, None] * hess)
 
 
-def _scatter(blocks: np.ndarray, first: np.ndarray, ndof: int) -> sp.coo_matrix:
-    """A sparse matrix summing square blocks whose rows start at dof ``2 * first``."""
+#: half-bandwidth of the Hessian in the x0, y0, x1, y1, ... ordering (a hinge spans 6 dofs)
+BAND = 5
+
+
+def _add_banded(ab: np.ndarray, blocks: np.ndarray) -> None:
+    """Add square blocks, block k's rows starting at dof 2 k, to the upper banded ``ab``
+    (LAPACK's form: ``ab[BAND + r - c, c] = H[r, c]`` for c >= r)."""
     size = blocks.shape[1]
-    idx = 2 * first[:, None] + np.arange(size)[None]
-    rows = np.broadcast_to(idx[:, :, None], blocks.shape).ravel()
-    cols = np.broadcast_to(idx[:, None, :], blocks.shape).ravel()
-    return sp.coo_matrix((blocks.ravel(), (rows, cols)), shape=(ndof, ndof))
+    r, col = np.triu_indices(size)
+    start = 2 * np.arange(len(blocks))[:, None]
+    flat = (BAND + r - col)[None] * ab.shape[1] + start + col[None]
+    ab += np.bincount(flat.ravel(), blocks[:, r, col].ravel(), ab.size).reshape(ab.shape)
+
+
+def hessian_banded(c: Chain, pos: np.ndarray) -> np.ndarray:
+    """d^2E/dr^2 in upper banded form, shape (BAND + 1, 2n) (gravity is linear and adds
+    nothing)."""
+    ab = np.zeros((BAND + 1, 2 * len(pos)))
+    _add_banded(ab, _segment_blocks(c, pos))
+    if len(pos) > 2:
+        _add_banded(ab, _hinge_blocks(c, pos))
+    return ab
 
 
 def hessian(c: Chain, pos: np.ndarray) -> sp.csr_matrix:
-    """d^2E/dr^2 (sparse, 2n x 2n; gravity is linear and adds nothing)."""
-    n = len(pos)
-    h = _scatter(_segment_blocks(c, pos), np.arange(n - 1), 2 * n).tocsr()
-    if n > 2:
-        h = h + _scatter(_hinge_blocks(c, pos), np.arange(n - 2), 2 * n).tocsr()
-    return h
+    """d^2E/dr^2 as a sparse symmetric matrix (2n x 2n), from :func:`hessian_banded`."""
+    ab = hessian_banded(c, pos)
+    upper = sp.dia_matrix((ab[::-1], np.arange(BAND + 1)), shape=(ab.shape[1],) * 2)
+    return (upper + sp.triu(upper, 1).T).tocsr()

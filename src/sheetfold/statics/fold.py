@@ -84,7 +84,8 @@ def first_fold(frames: Frames, landings: list[tuple[float, int, float]], a0: flo
     marks = curves(frames, close[0] if close else None, a0, l_c)
     out: dict[str, Any] = {
         "closed": close is not None,
-        "curves": {c: {"frame": k, "fed_length_lc": frames.fed[k] / l_c}
+        "curves": {c: {"frame": k, "fed_length_lc": frames.fed[k] / l_c,
+                       "spread_lc": float(np.abs(frames.pos[k][:, 0]).max()) / l_c}
                    for c, k in sorted(marks.items())},
         "touchdowns": [{"fed_length_lc": f / l_c, "particle": i, "x_lc": x / l_c}
                        for f, i, x in tds],

@@ -96,6 +96,7 @@ def _report(path: qpath.Path, fold: dict[str, Any]) -> dict[str, Any]:
         "newton_iterations": path.newton,
         "max_residual_weights": path.residual,
         "max_friction_ratio": path.max_friction_ratio,
+        "max_contact_ratio": path.max_contact_ratio,
     }
 
 

@@ -17,10 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .energy import Chain, energy, gradient, hessian
-
-#: half-bandwidth of the Hessian in the x0, y0, x1, y1, ... ordering
-BAND = 5
+from .energy import BAND, Chain, energy, gradient, hessian_banded
 
 
 class NoEquilibrium(RuntimeError):
@@ -41,11 +38,15 @@ def free_dofs(free: np.ndarray) -> np.ndarray:
 
 
 def _banded(c: Chain, pos: np.ndarray, dofs: np.ndarray) -> np.ndarray:
-    """The constrained Hessian in LAPACK's upper banded form."""
-    h = hessian(c, pos)[dofs][:, dofs].tocoo()
-    keep = (h.col >= h.row) & (h.col - h.row <= BAND)
+    """The constrained Hessian (rows and columns ``dofs``, ascending) in LAPACK's upper
+    banded form: dropping dofs only brings the kept ones closer, so it stays in the band."""
+    full = hessian_banded(c, pos)
     ab = np.zeros((BAND + 1, len(dofs)))
-    np.add.at(ab, (BAND + h.row[keep] - h.col[keep], h.col[keep]), h.data[keep])
+    for k in range(min(BAND, len(dofs) - 1) + 1):
+        lo, hi = dofs[:len(dofs) - k], dofs[k:]
+        gap = hi - lo
+        inside = gap <= BAND
+        ab[BAND - k, k:][inside] = full[BAND - gap[inside], hi[inside]]
     return ab
 
 
