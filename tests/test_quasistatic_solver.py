@@ -214,3 +214,30 @@ def test_unsupported_inputs_are_refused_by_key(key, value):
         return
     with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
         simulate(problem)
+
+
+def test_richardson_recovers_a_known_limit_and_order():
+    """v(a) = L + c a^p on halving spacings: the measured order is p and the extrapolated
+    value L (to round-off); differences that do not shrink give no order (first order)."""
+    from sheetfold.studies.quasistatic_limit import extrapolate
+
+    a = [0.1, 0.05, 0.025, 0.0125]
+    for p in (1.0, 1.5, 2.0):
+        e = extrapolate(a, [3.0 + 0.7 * x**p for x in a])
+        assert e["order"] == pytest.approx(p, rel=1e-9)
+        assert e["value"] == pytest.approx(3.0, rel=1e-12)
+    e = extrapolate(a, [3.0, 3.2, 3.1, 3.15])
+    assert e["order"] is None and e["value"] == pytest.approx(2 * 3.15 - 3.1)
+
+
+def test_extensibility_fit_recovers_a_known_exponent():
+    """w(s) = w_inf + c s^-q over four slendernesses: q, w_inf and the effect at the most
+    slender one recovered (bisection to 1e-9 in q)."""
+    from sheetfold.studies.quasistatic_limit import extensibility
+
+    rows = [{"closed": True, "slenderness": s, "w": 3.2 + 0.4 * s**-2.5}
+            for s in (5.0, 10.0, 20.0, 400.0)]
+    e = extensibility(rows, "w")
+    assert e["exponent"] == pytest.approx(2.5, rel=1e-6)
+    assert e["inextensible"] == pytest.approx(3.2, rel=1e-9)
+    assert e["at_most_slender"] == pytest.approx(0.4 * 400.0**-2.5 / 3.2, rel=1e-4)

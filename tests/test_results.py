@@ -89,6 +89,9 @@ TOLERANCE = {
     "validation": 1e-6,
     # one slow damped fold, not chaotic: rounding stays at its own size
     "quasistatic": 1e-3,
+    # paths of equilibria (no time integration): a rounding-level change can only move where
+    # a snap ends by a rounding-level amount, unless it flips a landing; 1e-3 as above
+    "quasistatic-limit": 1e-3,
     # fed-sheet fold means over the quick preset's 2-8 folds: a rounding-level change moved a
     # point-contact mean by up to 1.7 % over 33 folds (REPRODUCTION.md, convergence), so by
     # up to ~1.7 % x sqrt(33 / 5) = 4.4 % over 5 folds; 10 % is about two of those

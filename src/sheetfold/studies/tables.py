@@ -80,6 +80,14 @@ def numerics_table(folder: Path | str = DEFAULT_OUT) -> str:
             lines.append(f"| {name} | (own chains, rerun every time) | - | - | - | - | "
                          f"{ri.get('wall_seconds', 0):.0f} s |")
             continue
+        own = doc.get("uncached_cases")
+        if own:  # paths of equilibria, run by the study itself outside the case cache
+            total += own["wall_seconds"]
+            n_total += own["cases"]
+            a0s = ", ".join(f"{v:g}" for v in own["spacing_lc"])
+            lines.append(f"| {name} | {own['method']} (rerun every time) | {own['cases']} | "
+                         f"{a0s} | - | 0 (rigid ground) | {_duration(own['wall_seconds'])} |")
+            continue
         if by is None:  # a JSON from before run_info had the case times
             by = {m: {"cases": None, "wall_seconds": None} for m in
                   sorted({r["method"] for r in recs})}
