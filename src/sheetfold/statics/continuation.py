@@ -27,7 +27,7 @@ import numpy as np
 
 from .energy import Chain, gradient
 from .solve import (NoEquilibrium, Solved, equilibrium, gravitobending_length, is_stable,
-                    proximal_step)
+                    lowest_eigenvalue, proximal_step)
 
 FREE, HELD, LANDED = 0, 1, 2
 
@@ -182,7 +182,7 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
         if ok or dL <= min_step:
             break
         dL *= 0.5
-    old = path.pos
+    old, old_free = path.pos, path.free.copy()
     path.fed += dL
     settled = None
     if ok:
@@ -194,8 +194,10 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
         _unstable_escape(path, tol, penetration)
         settled = None
     if settled is None:
-        path.jumps.append({"fed": path.fed,
-                           "moved": float(np.abs(path.pos[:len(old)] - old).max())})
+        # the stability check at the limit point: the last equilibrium before the snap
+        path.jumps.append({"fed": path.fed, "step": dL,
+                           "moved": float(np.abs(path.pos[:len(old)] - old).max()),
+                           "lowest_eigenvalue": lowest_eigenvalue(path.chain, old, old_free)})
     else:
         path.residual = max(path.residual, settled.residual)
     _friction(path)

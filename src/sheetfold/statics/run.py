@@ -90,8 +90,9 @@ def _report(path: qpath.Path, fold: dict[str, Any]) -> dict[str, Any]:
     return {
         "friction_law": FRICTION_LAW,
         "first_fold": fold,
-        "snaps": [{"fed_length_lc": j["fed"] / l_c, "moved_lc": j["moved"] / l_c}
-                  for j in path.jumps],
+        "snaps": [{"fed_length_lc": j["fed"] / l_c, "moved_lc": j["moved"] / l_c,
+                   "step_a0": j["step"] / path.chain.a0,
+                   "lowest_eigenvalue_before": j["lowest_eigenvalue"]} for j in path.jumps],
         "releases": len(path.releases),
         "newton_iterations": path.newton,
         "max_residual_weights": path.residual,

@@ -65,6 +65,19 @@ def is_stable(c: Chain, pos: np.ndarray, free: np.ndarray) -> bool:
     return not len(dofs) or _cholesky(_banded(c, pos, dofs), 0.0) is not None
 
 
+def lowest_eigenvalue(c: Chain, pos: np.ndarray, free: np.ndarray) -> float:
+    """The smallest eigenvalue of the constrained Hessian at ``pos``, in units of
+    weight / l_c (the stiffness of a bending mode of length l_c over its l_c / a0
+    particles): it goes to zero at a limit point (a fold of the branch) as the square root
+    of the distance in fed length, and stays of order one at a jump of the active set."""
+    dofs = free_dofs(free)
+    if not len(dofs):
+        return float("inf")
+    low = sla.eig_banded(_banded(c, pos, dofs), lower=False, eigvals_only=True,
+                         select="i", select_range=(0, 0))
+    return float(low[0]) * gravitobending_length(c) / c.weight
+
+
 def _newton_direction(c: Chain, pos: np.ndarray, dofs: np.ndarray, g: np.ndarray
                       ) -> tuple[np.ndarray, bool]:
     """The (shifted if need be) Newton direction and whether it was shifted."""

@@ -45,6 +45,16 @@ def _thinned(pos: np.ndarray, l_c: float) -> list[list[float]]:
     return round_shape(pos[keep], l_c)
 
 
+def _snap(path, l_c: float) -> dict[str, Any] | None:
+    """The largest snap of a path: where, after what step, how far, and the lowest
+    eigenvalue of the last equilibrium before it (weight / l_c: zero at a limit point)."""
+    if not path.jumps:
+        return None
+    j = max(path.jumps, key=lambda j: j["moved"])
+    return {"fed_length_lc": j["fed"] / l_c, "moved_lc": j["moved"] / l_c,
+            "step_a0": j["step"] / path.chain.a0, "lowest_eigenvalue": j["lowest_eigenvalue"]}
+
+
 def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None, *,
           shapes: bool = False) -> dict[str, Any]:
     """One path to ``settle_lc`` l_c past the first fold's closing: curve 6's widths and
@@ -70,6 +80,7 @@ def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None,
                            "closed": fold["closed"], "snaps": len(path.jumps),
                            "largest_snap_lc": max((j["moved"] for j in path.jumps),
                                                   default=0.0) / l_c,
+                           "largest_snap": _snap(path, l_c),
                            "max_residual_weights": path.residual,
                            "max_contact_ratio": path.max_contact_ratio,
                            "max_friction_ratio": path.max_friction_ratio}

@@ -158,6 +158,72 @@ def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _snap_cell(j: dict[str, Any] | None) -> str:
+    if not j:
+        return "-"
+    return (f"{j['moved_lc']:.2f} l_c at {j['fed_length_lc']:.3f}, {j['step_a0']:.2g} a0, "
+            f"{j['lowest_eigenvalue']:.3f}")
+
+
+def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The quasistatic-limit study: every path's first fold, the limit a0 -> 0, and the
+    dynamic runs it is compared with."""
+    path = Path(folder) / "quasistatic-limit.json"
+    if not path.exists():
+        return ""
+    doc = json.loads(path.read_text())
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    lines = ["| path (quasistatic) | a0 / l_c | H / l_c | l_c / h | w_f / l_c | h_f / l_c | "
+             "w_f, h_f at closing | fed at closing | closing x | widest | "
+             "snaps (largest: moved, step, lowest eigenvalue before) | "
+             "contact ratio | wall |", "|---" * 13 + "|"]
+    seen = set()
+    for part in ("spacing", "heights", "slenderness"):
+        for r in doc.get(part, []):
+            key = (r["spacing_lc"], r["height_lc"], round(r["slenderness"], 3))
+            if key in seen:
+                continue
+            seen.add(key)
+            if not r.get("closed"):
+                lines.append(f"| {part} | {r['spacing_lc']:g} | {r['height_lc']:g} | "
+                             f"{r['slenderness']:.0f} | no closed fold | | | | | | | | |")
+                continue
+            lines.append(
+                f"| {part} | {r['spacing_lc']:g} | {r['height_lc']:g} | {r['slenderness']:.0f} | "
+                f"{r['width_from_feed_lc']:.4f} | {r['fold_height_lc']:.4f} | "
+                f"{r['width_from_feed_close_lc']:.3f}, {r['fold_height_close_lc']:.3f} | "
+                f"{r['fed_at_close_lc']:.3f} | {r['closing_x_lc']:+.3f} | "
+                f"{r['spread_max_lc']:.3f} | {r['snaps']} ({_snap_cell(r.get('largest_snap'))}) | "
+                f"{r['max_contact_ratio']:.2f} | {r['wall_seconds']:.0f} s |")
+    if doc.get("limit"):
+        lines += ["", "| a0 -> 0 (spacings halving) | finest | first order | measured order | "
+                  "Richardson at it | vs MK |", "|---" * 6 + "|"]
+    mk = {"width_from_feed_lc": doc["paper"]["mk_width_lc"],
+          "fold_height_lc": doc["paper"]["mk_height_lc"]}
+    for key, e in doc.get("limit", {}).items():
+        ref = mk.get(key)
+        lines.append(f"| {key} | {e['finest']:.5f} | {num(e['first_order'], '.5f')} | "
+                     f"{num(e['order'], '.2f')} | {num(e['measured_order'], '.5f')} | "
+                     + (f"{100 * rel(e['value'], ref):+.2f} % |" if ref and e.get("value")
+                        is not None else "- |"))
+    dyn = (doc.get("dynamic") or {}).get("rows") or []
+    if dyn:
+        lines += ["", "| dynamic (study quasistatic), Fr | runs | method, a0 / l_c | "
+                  "w_f / l_c (far end to feed line) | h_f / l_c | fed at closing | "
+                  "closing \|x\| |", "|---" * 7 + "|"]
+        for r in dyn:
+            lo, hi = r["width_from_feed_lc_range"]
+            spread = f" ({lo:.3f} - {hi:.3f})" if r["runs"] > 1 else ""
+            lines.append(f"| {r['froude']:g} | {r['runs']} | {r['method']}, "
+                         f"{r['spacing_lc']:.2g} | {r['width_from_feed_lc']:.3f}{spread} | "
+                         f"{r['fold_height_lc']:.4f} | {r['fed_at_close_lc']:.3f} | "
+                         f"{r['closing_x_lc']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
 def convergence_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The convergence study: means +- standard errors over the same folds, and the relative
     change of each variant (in standard errors of the difference)."""
@@ -215,5 +281,6 @@ def viscosity_table(folder: Path | str = DEFAULT_OUT) -> str:
 def all_tables(folder: Path | str = DEFAULT_OUT) -> str:
     """Every table, each followed by a blank line (those of studies not run left out)."""
     tables = (comparison_table(folder), numerics_table(folder), quasistatic_table(folder),
-              convergence_table(folder), viscosity_table(folder))
+              quasistatic_limit_table(folder), convergence_table(folder),
+              viscosity_table(folder))
     return "".join(t + "\n" for t in tables if t)
