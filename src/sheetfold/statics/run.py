@@ -120,10 +120,12 @@ def _summary(problem: Problem, path: qpath.Path, frames: qpath.Frames, wall: flo
     }
 
 
-def follow_problem(problem: Problem, *, settle_lc: float | None = None
+def follow_problem(problem: Problem, *, settle_lc: float | None = None,
+                   steps_per_particle: int = qpath.STEPS_PER_PARTICLE
                    ) -> tuple[qpath.Path, qpath.Frames, dict[str, Any]]:
     """The path of ``problem`` to its fed length, or to ``settle_lc`` l_c past the first
-    fold's closing touchdown if that comes first: the path, its frames, its first fold."""
+    fold's closing touchdown if that comes first (steps of a0 / ``steps_per_particle`` in
+    fed length): the path, its frames, its first fold."""
     from .fold import touchdowns
 
     refuse_unsupported(problem)
@@ -136,7 +138,8 @@ def follow_problem(problem: Problem, *, settle_lc: float | None = None
         return bool(tds) and p.fed >= tds[0][0] + settle_lc * l_c
 
     frames = qpath.follow(path, fed_total, every=fed_total / problem.run.frames,
-                          stop=settled if settle_lc is not None else None)
+                          stop=settled if settle_lc is not None else None,
+                          steps_per_particle=steps_per_particle)
     return path, frames, first_fold(frames, path.landings, path.chain.a0, l_c)
 
 

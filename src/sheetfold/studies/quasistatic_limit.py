@@ -15,6 +15,7 @@ import numpy as np
 
 from . import paper
 from .common import rel, round_shape
+from ..statics.path import STEPS_PER_PARTICLE
 from .study import Context, Study
 
 #: the paper's sheet (Table I, docs/paper-notes.md) without viscosity, fed slowly
@@ -56,7 +57,7 @@ def _snap(path, l_c: float) -> dict[str, Any] | None:
 
 
 def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None, *,
-          shapes: bool = False) -> dict[str, Any]:
+          shapes: bool = False, steps_per_particle: int | None = None) -> dict[str, Any]:
     """One path to ``settle_lc`` l_c past the first fold's closing: curve 6's widths and
     height, the closing, the path's bookkeeping (and the curves' shapes if ``shapes``)."""
     from .. import config
@@ -70,9 +71,12 @@ def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None,
         d["sheet"]["youngs_modulus"] = youngs_for_slenderness(ratio)
     problem = config.from_dict(d)
     start = time.monotonic()
-    path, frames, fold = follow_problem(problem, settle_lc=s["settle_lc"])
+    steps = steps_per_particle or STEPS_PER_PARTICLE
+    path, frames, fold = follow_problem(problem, settle_lc=s["settle_lc"],
+                                        steps_per_particle=steps)
     l_c = problem.derived.gravitobending_length
     row: dict[str, Any] = {"spacing_lc": spacing, "height_lc": height,
+                           "steps_per_particle": steps,
                            "slenderness": l_c / problem.sheet.thickness,
                            "youngs_modulus": problem.sheet.youngs_modulus,
                            "wall_seconds": time.monotonic() - start,
@@ -272,13 +276,17 @@ def run(ctx: Context) -> dict[str, Any]:
     heights = [case(s["spacing_lc"], h, None) for h in s["heights_lc"]]
     # the paper's sheet (l_c/h = 399) and the less slender ones
     slender = [case(s["spacing_lc"], s["height_lc"], r) for r in [None, *s["slenderness"]]]
+    # the continuation step alone: a0 / steps_per_particle at the coarsest spacing
+    step = [_case(s, max(s["spacings_lc"]), s["height_lc"], None, steps_per_particle=n)
+            for n in s["steps_per_particle"]]
+    done.update({("step", r["steps_per_particle"]): r for r in step})
     closed = [r for r in spacing if r["closed"]]
     limit = {k: extrapolate([r["spacing_lc"] for r in closed], [r[k] for r in closed])
              for k in ("width_from_feed_lc", "fold_height_lc", "fed_at_close_lc",
                        "closing_x_lc")} if len(closed) >= 2 else {}
     dynamic = _dynamic(ctx)
     every = list(done.values())
-    return {"spacing": spacing, "heights": heights, "slenderness": slender,
+    return {"spacing": spacing, "heights": heights, "slenderness": slender, "step": step,
             "limit": limit,
             "extensibility": {k: extensibility(slender, k)
                               for k in ("width_from_feed_lc", "fold_height_lc")},
@@ -351,7 +359,8 @@ STUDY = Study(
     "H, l_c/h", "Figs. 2-3 (Sec. III B)",
     defaults={"spacings_lc": [0.1, 0.05, 0.025, 0.0125], "height_lc": 9.0,
               "spacing_lc": 0.05, "heights_lc": [6.0, 9.0, 12.0],
-              "slenderness": [20.0, 10.0, 5.0], "settle_lc": 2.0, "max_fed_lc": 16.0},
+              "slenderness": [20.0, 10.0, 5.0], "settle_lc": 2.0, "max_fed_lc": 16.0,
+              "steps_per_particle": [8, 16]},
     quick={"spacings_lc": [0.1, 0.05], "spacing_lc": 0.1, "heights_lc": [6.0, 9.0],
-           "slenderness": [10.0]},
+           "slenderness": [10.0], "steps_per_particle": []},
     run=run, plot=plot)

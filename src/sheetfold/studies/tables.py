@@ -158,6 +158,10 @@ def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _spacing_cell(r: dict[str, Any]) -> str:
+    return f"{r['spacing_lc']:g}, a0 / {r.get('steps_per_particle', 4)}"
+
+
 def _snap_cell(j: dict[str, Any] | None) -> str:
     if not j:
         return "-"
@@ -176,23 +180,24 @@ def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
     def num(v, fmt):
         return "-" if v is None else format(v, fmt)
 
-    lines = ["| path (quasistatic) | a0 / l_c | H / l_c | l_c / h | w_f / l_c | h_f / l_c | "
+    lines = ["| path (quasistatic) | a0 / l_c, step | H / l_c | l_c / h | w_f / l_c | h_f / l_c | "
              "w_f, h_f at closing | fed at closing | closing x | widest | "
              "snaps (largest: moved, step, lowest eigenvalue before) | "
              "contact ratio | wall |", "|---" * 13 + "|"]
     seen = set()
-    for part in ("spacing", "heights", "slenderness"):
+    for part in ("spacing", "heights", "slenderness", "step"):
         for r in doc.get(part, []):
-            key = (r["spacing_lc"], r["height_lc"], round(r["slenderness"], 3))
+            key = (r["spacing_lc"], r["height_lc"], round(r["slenderness"], 3),
+                   r.get("steps_per_particle"))
             if key in seen:
                 continue
             seen.add(key)
             if not r.get("closed"):
-                lines.append(f"| {part} | {r['spacing_lc']:g} | {r['height_lc']:g} | "
+                lines.append(f"| {part} | {_spacing_cell(r)} | {r['height_lc']:g} | "
                              f"{r['slenderness']:.0f} | no closed fold | | | | | | | | |")
                 continue
             lines.append(
-                f"| {part} | {r['spacing_lc']:g} | {r['height_lc']:g} | {r['slenderness']:.0f} | "
+                f"| {part} | {_spacing_cell(r)} | {r['height_lc']:g} | {r['slenderness']:.0f} | "
                 f"{r['width_from_feed_lc']:.4f} | {r['fold_height_lc']:.4f} | "
                 f"{r['width_from_feed_close_lc']:.3f}, {r['fold_height_close_lc']:.3f} | "
                 f"{r['fed_at_close_lc']:.3f} | {r['closing_x_lc']:+.3f} | "
