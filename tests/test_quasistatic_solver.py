@@ -157,6 +157,8 @@ def test_path_is_in_equilibrium(coarse_run):
     held[-2:] = True
     assert np.abs(g[~on & ~held]).max() < 1e-4 * c.weight
     assert g[on, 1].min() > -1e-6 * c.weight  # the ground's reaction dE/dy >= 0
+    # every snap leaves a stable equilibrium (positive definite: the stability check)
+    assert qs["snaps"] and all(j["lowest_eigenvalue_before"] > 0.0 for j in qs["snaps"])
 
 
 def test_coarse_fold_is_mahadevan_kellers(coarse_run):
@@ -241,3 +243,17 @@ def test_extensibility_fit_recovers_a_known_exponent():
     assert e["exponent"] == pytest.approx(2.5, rel=1e-6)
     assert e["inextensible"] == pytest.approx(3.2, rel=1e-9)
     assert e["at_most_slender"] == pytest.approx(0.4 * 400.0**-2.5 / 3.2, rel=1e-4)
+
+
+def test_lowest_eigenvalue_is_the_constrained_hessians():
+    """solve.lowest_eigenvalue (banded) against the dense eigenvalues of the Hessian
+    restricted to the free coordinates, in units of weight / l_c."""
+    from sheetfold.statics.solve import free_dofs, gravitobending_length, lowest_eigenvalue
+
+    c, pos, free = _cantilever(12, 5.0)
+    pos = equilibrium(c, pos, free).pos
+    free[5] = False  # a landed particle in the middle: dofs with a gap
+    dofs = free_dofs(free)
+    dense = np.linalg.eigvalsh(hessian(c, pos).toarray()[np.ix_(dofs, dofs)])[0]
+    assert lowest_eigenvalue(c, pos, free) == pytest.approx(
+        dense * gravitobending_length(c) / c.weight, rel=1e-9)
