@@ -164,9 +164,14 @@ def extensibility(rows: list[dict[str, Any]], key: str) -> dict[str, Any]:
     dw = np.array([w - w_ref for _, w in pts[:-1]])
     c = float(basis @ dw / (basis @ basis))
     w_inf = w_ref - c * s_ref**-used
+    s_least, _ = pts[0]
     out.update({"exponent_used": used, "coefficient": c, "inextensible": w_inf,
                 "at_most_slender": c * s_ref**-used / w_inf,
-                "fit_residual": float(np.abs(dw - c * basis).max() / w_ref)})
+                "fit_residual": float(np.abs(dw - c * basis).max() / w_ref),
+                # the least slender sheet's effect carried to the most slender one by the
+                # strain scale: robust where the other sheets' effects are at the noise
+                "scaled_by_strain": out["direct"][f"{s_least:g}"]
+                * (s_least / s_ref) ** STRAIN_EXPONENT})
     return out
 
 
@@ -233,27 +238,33 @@ def _comparison(limit, heights, slender, dynamic) -> list[dict[str, Any]]:
                          "relative_difference": d, "target": "0.3 %",
                          "pass": abs(d) <= 0.003,
                          "note": "independent of H (paper, Sec. III B)"})
-    ext = extensibility(slender, "width_from_feed_lc")
-    if ext.get("coefficient") is not None:
-        claim = rel(paper.QUASISTATIC_WIDTH_LC, paper.MK_WIDTH_LC)
-        how = (f"measured exponent {ext['exponent']:.2f}" if ext["exponent"] is not None
-               else f"exponent {ext['exponent_used']:g} (strain scale)")
+    for key, name, theirs, mk in (
+            ("width_from_feed_lc", "w_f", paper.QUASISTATIC_WIDTH_LC, paper.MK_WIDTH_LC),
+            ("fold_height_lc", "h_f", paper.QUASISTATIC_HEIGHT_LC, paper.MK_HEIGHT_LC)):
+        ext = extensibility(slender, key)
+        if ext.get("coefficient") is None:
+            continue
         least = min(ext["direct"], key=float)
-        rows.append({"quantity": f"extensibility's effect on w_f at l_c/h = "
-                                 f"{ext['most_slender']:.0f} (w_f / w_f(inextensible) - 1)",
-                     "paper": claim, "ours": ext["at_most_slender"],
-                     "difference": ext["at_most_slender"] - claim,
+        fitted = (f"fit c (l_c/h)^-q: q = {ext['exponent']:.2f}, {ext['at_most_slender']:.1e}"
+                  if ext["exponent"] is not None else "no exponent measured")
+        rows.append({"quantity": f"extensibility's effect on {name} at l_c/h = "
+                                 f"{ext['most_slender']:.0f} ({name} / inextensible - 1: "
+                                 f"l_c/h = {least}'s x ({least}/{ext['most_slender']:.0f})^2)",
+                     "paper": rel(theirs, mk), "ours": ext["scaled_by_strain"],
+                     "difference": ext["scaled_by_strain"] - rel(theirs, mk),
                      "relative_difference": None, "target": "", "pass": None,
-                     "note": f"paper: 3.35 vs MK 3.2324; fit c (l_c/h)^-q, {how}; "
-                             f"l_c/h = {least}: {100 * ext['direct'][least]:+.2f} %"})
-    dz = (dynamic.get("froude_to_zero") or {}).get("width_from_feed_lc")
-    ours = (limit.get("width_from_feed_lc") or {}).get("value")
-    if dz is not None and ours is not None:
-        rows.append({"quantity": "dynamic runs' w_f (far end to the feed line), Fr -> 0 "
-                                 "(linear from the two smallest Fr)",
-                     "paper": None, "ours": dz, "difference": None,
+                     "note": f"paper: {theirs:g} vs MK {mk:g}; l_c/h = {least}: "
+                             f"{100 * ext['direct'][least]:+.2f} %; {fitted}"})
+    for key, name in (("width_from_feed_lc", "w_f (far end to the feed line)"),
+                      ("fold_height_lc", "h_f")):
+        dz = (dynamic.get("froude_to_zero") or {}).get(key)
+        ours = (limit.get(key) or {}).get("value")
+        if dz is None or ours is None:
+            continue
+        rows.append({"quantity": f"dynamic runs' {name}, Fr -> 0 (linear from the two "
+                                 f"smallest Fr)", "paper": None, "ours": dz, "difference": None,
                      "relative_difference": rel(dz, ours), "target": "", "pass": None,
-                     "note": f"vs this method's {ours:.4f} (difference column)"})
+                     "note": f"difference: against this method's a0 -> 0 {ours:.4f}"})
     return rows
 
 
