@@ -312,8 +312,9 @@ def run(ctx: Context) -> dict[str, Any]:
 
 
 def plot(doc: dict[str, Any], path) -> None:
-    """(a) Fig. 2's curves 1-6 at the finest spacing; (b) w_f and 3 h_f against a0 with the
-    extrapolation; (c) w_f of the dynamic runs against Fr, and this method's."""
+    """(a) Fig. 2's curves 1-6 at the finest spacing; (b) w_f and h_f against a0, relative
+    to MK's, with the extrapolation; (c) w_f of the dynamic runs against Fr, and this
+    method's."""
     from .figures import LINES, PAPER_COLOR, _figure, _save, _shape, _sheet_frame, _stamp
 
     fig, ax = _figure(12.0, 3.6, ncols=3, gridspec_kw={"width_ratios": [1.6, 1, 1]})
@@ -329,24 +330,25 @@ def plot(doc: dict[str, Any], path) -> None:
         a.set_title(f"(a) curves 1-6, $a_0$ = {r['spacing_lc']:g} $l_c$: $w_f$ = "
                     f"{r['width_from_feed_lc']:.4f}, $h_f$ = {r['fold_height_lc']:.4f} $l_c$",
                     fontsize=8)
-        a.legend(fontsize=6, loc="upper right")
-    if runs:
+        a.legend(fontsize=6, loc="upper left")
+    if runs:  # both against MK in %, with the 0.3 % band
         x = [q["spacing_lc"] for q in runs]
-        b.plot(x, [q["width_from_feed_lc"] for q in runs], "ks-", mfc="none", label="$w_f$")
-        b.plot(x, [3.0 * q["fold_height_lc"] for q in runs], "ko-", mfc="none",
-               label="3 $h_f$")
         lim = doc.get("limit", {})
-        for key, scale, m in (("width_from_feed_lc", 1.0, "s"), ("fold_height_lc", 3.0, "o")):
+        for key, mk, m, name in (("width_from_feed_lc", paper.MK_WIDTH_LC, "s", "w_f"),
+                                 ("fold_height_lc", paper.MK_HEIGHT_LC, "o", "h_f")):
+            b.plot(x, [100 * (q[key] / mk - 1) for q in runs], "k" + m + "-", mfc="none",
+                   label=f"${name[0]}_f$")
             v = (lim.get(key) or {}).get("value")
             if v is not None:
-                b.plot([0.0], [scale * v], "k" + m, label=f"$a_0 \\to 0$: {v:.4f}")
-        b.axhline(paper.MK_WIDTH_LC, color=PAPER_COLOR, lw=0.8, label="MK $w_f$")
-        b.axhline(3.0 * paper.MK_HEIGHT_LC, color=PAPER_COLOR, ls="--", lw=0.8,
-                  label="3 x MK $h_f$")
+                b.plot([0.0], [100 * (v / mk - 1)], "k" + m,
+                       label=f"$a_0 \\to 0$: {v:.4f} ({100 * (v / mk - 1):+.2f} %)")
+        b.axhspan(-0.3, 0.3, color=PAPER_COLOR, alpha=0.15, lw=0, label="MK $\\pm$ 0.3 %")
+        b.axhline(0.0, color=PAPER_COLOR, lw=0.8)
         b.set_xlabel("$a_0 / l_c$")
+        b.set_ylabel("curve 6 vs Mahadevan-Keller (%)")
         b.set_xlim(-0.005, 1.1 * max(x))
         b.legend(fontsize=6)
-        b.set_title("(b) curve 6 against the spacing", fontsize=8)
+        b.set_title("(b) curve 6's $w_f$, $h_f$ against the spacing", fontsize=8)
     dyn = (doc.get("dynamic") or {}).get("rows") or []
     if dyn:
         fr = [q["froude"] for q in dyn]
