@@ -49,6 +49,9 @@ class Path:
     residual: float = 0.0  #: largest equilibrium residual met [particle weights]
     max_friction_ratio: float = 0.0  #: max |R_x| / R_y over landed particles
     max_contact_ratio: float = 0.0  #: max |sum R_x| / sum R_y over the landed sheet
+    #: the last equilibrium a step ended in (positions, free mask): before an insertion
+    #: frees a held particle, so its Hessian is that of a state in equilibrium
+    last_equilibrium: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def free(self) -> np.ndarray:
@@ -182,7 +185,8 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
         if ok or dL <= min_step:
             break
         dL *= 0.5
-    old, old_free = path.pos, path.free.copy()
+    old = path.pos
+    before = path.last_equilibrium or (old, path.free.copy())
     path.fed += dL
     settled = None
     if ok:
@@ -197,9 +201,10 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
         # the stability check at the limit point: the last equilibrium before the snap
         path.jumps.append({"fed": path.fed, "step": dL,
                            "moved": float(np.abs(path.pos[:len(old)] - old).max()),
-                           "lowest_eigenvalue": lowest_eigenvalue(path.chain, old, old_free)})
+                           "lowest_eigenvalue": lowest_eigenvalue(path.chain, *before)})
     else:
         path.residual = max(path.residual, settled.residual)
+    path.last_equilibrium = (path.pos.copy(), path.free.copy())
     _friction(path)
     return dL, (path.pos - old) / dL
 
