@@ -163,7 +163,8 @@ def test_path_is_in_equilibrium(coarse_run):
 
 def test_coarse_fold_is_mahadevan_kellers(coarse_run):
     """At a0 = 0.1 l_c the first fold settles at w_f = 3.2884, h_f = 0.90605 l_c (+1.73 %,
-    -0.06 % against MK; docs/quasistatic.md: w_f falls to 3.2757, 3.2700 at a0/2, a0/4).
+    -0.06 % against MK; docs/quasistatic.md: w_f falls to 3.2757, 3.2700, 3.2692 at a0/2,
+    a0/4, a0/8, limit 3.2691, +1.13 %).
     Asserted: 2 % and 0.3 %, which the dynamic runs' far end (3.7 - 4.2 l_c from the feed
     plane, results/quasistatic.json) and their closing height (0.84 - 0.87) fail."""
     _, summary = coarse_run
@@ -194,8 +195,10 @@ def test_fine_fold_height_is_mahadevan_kellers_within_0_3_percent():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="w_f converges to about 3.265 l_c, +1.0 % above MK's "
-                   "(docs/quasistatic.md, 'What is missing')")
+@pytest.mark.xfail(strict=True, reason="w_f converges to 3.2691 l_c (Richardson a0 -> 0 at "
+                   "the measured order 2.8 from a0 = 0.05, 0.025, 0.0125 l_c), +1.13 % above "
+                   "MK's (results/quasistatic-limit.json; docs/quasistatic.md, 'What is "
+                   "missing')")
 def test_fine_fold_width_is_mahadevan_kellers_within_0_3_percent():
     assert _fine_fold()["width_from_feed_lc"] == pytest.approx(paper.MK_WIDTH_LC, rel=0.003)
 
