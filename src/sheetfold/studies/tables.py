@@ -218,7 +218,7 @@ def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
     if dyn:
         lines += ["", "| dynamic (study quasistatic), Fr | runs | method, a0 / l_c | "
                   "w_f / l_c (far end to feed line) | h_f / l_c | fed at closing | "
-                  "closing \|x\| |", "|---" * 7 + "|"]
+                  r"closing \|x\| |", "|---" * 7 + "|"]
         for r in dyn:
             lo, hi = r["width_from_feed_lc_range"]
             spread = f" ({lo:.3f} - {hi:.3f})" if r["runs"] > 1 else ""
