@@ -178,6 +178,39 @@ def test_coarse_fold_is_mahadevan_kellers(coarse_run):
     assert listed and listed[0]["last_particle"] == fold["closing_particle"]
 
 
+def test_energy_budget_of_the_path(coarse_run):
+    """The feed's work (trapezoid of the held particles' forces) plus what inserted particles
+    bring equals the stored energy's change plus what is dissipated, to round-off; on the
+    smooth branches the path is reversible: the steps' own loss is below 1e-4 of the stored
+    energy (-1.0e-6 J of 0.0296 J measured at a0 = 0.1 l_c: the trapezoid's error, shrinking
+    with a0); every snap of more than 0.1 l_c dissipates (> 0), the closing one most."""
+    _, summary = coarse_run
+    e = summary["energy"]
+    assert abs(e["residual"]) < 1e-12 * e["stored_total"] + 1e-15
+    assert abs(e["dissipated_steps"]) < 1e-4 * e["stored_total"]
+    big = [j for j in summary["quasistatic"]["snaps"] if j["moved_lc"] > 0.1]
+    assert big and all(j["dissipated"] > 0.0 for j in big)
+    assert max(big, key=lambda j: j["moved_lc"])["dissipated"] == max(j["dissipated"]
+                                                                     for j in big)
+
+
+@pytest.mark.slow
+def test_the_steps_loss_vanishes_with_the_step():
+    """Halving a0 (and so the step a0 / 4) shrinks the smooth steps' energy loss (the
+    trapezoid's error, and the landings') by at least 1.5 (1.83 measured: -1.02e-6 J to
+    -5.6e-7 J); the release loss at the feed stays (0.26 to 0.24 mJ: about M^2 / (2 EI)
+    per fed length, docs/quasistatic.md)."""
+    from sheetfold.simulation import simulate
+
+    loss = {}
+    for a in (0.1, 0.05):
+        p = config.load(EXAMPLE, ['numerics.method="quasistatic"', f"numerics.spacing_lc={a}"])
+        loss[a] = simulate(p).summary["energy"]
+    assert abs(loss[0.1]["dissipated_steps"]) > 1.5 * abs(loss[0.05]["dissipated_steps"])
+    assert loss[0.05]["dissipated_releases"] == pytest.approx(
+        loss[0.1]["dissipated_releases"], rel=0.2)
+
+
 def _fine_fold():
     from sheetfold.simulation import simulate
 

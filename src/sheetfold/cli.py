@@ -42,6 +42,8 @@ def _print_summary(summary: dict) -> None:
         f"k_a = {d.get('axial_stiffness', 0):.4g} N/m, k_b = {d.get('bending_stiffness', 0):.4g} N m^2, "
         f"c_a = {d.get('axial_damping', 0):.4g} N s/m, k_c = {d.get('contact_stiffness', 0):.4g} N/m, "
         f"m = {d.get('particle_mass', 0):.4g} kg",
+        "no time step: a path of equilibria (frames at fed length / V0; docs/quasistatic.md)"
+        if "quasistatic" in summary else
         f"dt = {st.get('dt', 0):.4g} s (stable limit {d.get('dt_stable', 0):.4g} s, set by the "
         f"{d.get('dt_limiting_term')} term; axial {d.get('dt_axial', 0):.3g}, contact "
         f"{d.get('dt_contact', 0):.3g}, viscous {d.get('dt_viscous', 0):.3g})",

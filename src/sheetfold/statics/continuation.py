@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .energy import Chain, gradient
+from .energy import Chain, energy, gradient
 from .solve import (NoEquilibrium, Solved, equilibrium, gravitobending_length, is_stable,
                     lowest_eigenvalue, proximal_step)
 
@@ -52,6 +52,20 @@ class Path:
     #: the last equilibrium a step ended in (positions, free mask): before an insertion
     #: frees a held particle, so its Hessian is that of a state in equilibrium
     last_equilibrium: tuple[np.ndarray, np.ndarray] | None = None
+    # the energy budget [J]: the feed's work on a step is the trapezoid of the held
+    # particles' forces dE/dy over their travel; on a smooth branch of equilibria it is
+    # the stored energy's change to O(dL^3) (a reversible path: ``dissipated_steps`` is
+    # that error), in a snap the difference is the energy the snap dissipated; inserted
+    # particles bring their energy in; the step after an insertion also relaxes the
+    # particle the feed let go (``dissipated_releases``: the clamp's moment M lets go of
+    # it, about M^2 a0 / (2 EI) each, so M^2 / (2 EI) per fed length at any a0)
+    initial_energy: float = 0.0  #: the settled start's
+    feed_work: float = 0.0
+    inserted: float = 0.0
+    dissipated_snaps: float = 0.0
+    dissipated_releases: float = 0.0
+    dissipated_steps: float = 0.0
+    released: bool = False  #: an insertion let a held particle go since the last step
 
     @property
     def free(self) -> np.ndarray:
@@ -172,6 +186,9 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
     without going more than ``penetration`` below the ground, down to ``min_step``; below
     that the sheet snaps, :func:`relax`); returns the step taken and the new secant
     velocity d pos / dL."""
+    e_old = energy(path.chain, path.pos)
+    held = path.status == HELD
+    push_old = float(gradient(path.chain, path.pos)[held, 1].sum())
     while True:
         moved = _held_moved(path, path.pos, dL)
         pos = moved.copy()
@@ -197,13 +214,24 @@ def advance(path: Path, dL: float, velocity: np.ndarray | None, *, penetration: 
     if not is_stable(path.chain, path.pos, path.free):
         _unstable_escape(path, tol, penetration)
         settled = None
+    # the feed moves the held particles by -dL in y: work = -dL x the mean of dE/dy on them
+    work = -0.5 * dL * (push_old + float(gradient(path.chain, path.pos)[held, 1].sum()))
+    path.feed_work += work
+    lost = e_old + work - energy(path.chain, path.pos)
     if settled is None:
         # the stability check at the limit point: the last equilibrium before the snap
         path.jumps.append({"fed": path.fed, "step": dL,
                            "moved": float(np.abs(path.pos[:len(old)] - old).max()),
-                           "lowest_eigenvalue": lowest_eigenvalue(path.chain, *before)})
+                           "lowest_eigenvalue": lowest_eigenvalue(path.chain, *before),
+                           "dissipated": lost})
+        path.dissipated_snaps += lost
+    elif path.released:
+        path.residual = max(path.residual, settled.residual)
+        path.dissipated_releases += lost
     else:
         path.residual = max(path.residual, settled.residual)
+        path.dissipated_steps += lost
+    path.released = False
     path.last_equilibrium = (path.pos.copy(), path.free.copy())
     _friction(path)
     return dL, (path.pos - old) / dL
@@ -236,7 +264,10 @@ def insert_if_due(path: Path) -> bool:
         if travelled < path.chain.a0:
             return False
         new = [0.0, path.feed_y]
+    e_before = energy(path.chain, path.pos)
     path.pos = np.vstack([path.pos, new])
     path.status = np.append(path.status, HELD)
     path.status[lowest] = FREE
+    path.inserted += energy(path.chain, path.pos) - e_before
+    path.released = True
     return True

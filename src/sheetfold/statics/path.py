@@ -10,7 +10,7 @@ import numpy as np
 
 from .continuation import FREE, HELD, LANDED, Path, land, advance, insert_if_due
 from ..timestep import RULES, STATIC_METHOD
-from .energy import Chain
+from .energy import Chain, energy
 from .solve import equilibrium
 
 #: steps per inserted particle (the step in fed length is a0 / this)
@@ -101,3 +101,4 @@ def _first_settle(path: Path) -> None:
     path.pos = sol.pos
     land(path, path.pos)
     path.residual = sol.residual
+    path.initial_energy = energy(path.chain, path.pos)

@@ -67,6 +67,22 @@ def _stored(c: Chain, pos: np.ndarray) -> dict[str, float]:
     return out
 
 
+def _budget(path: qpath.Path) -> dict[str, float]:
+    """The path's energy budget [J] (docs/quasistatic.md, "Energy"): stored now = stored at
+    the settled start + the feed's work + what inserted particles brought - what the
+    snaps and the steps dissipated; the residual is the bookkeeping's round-off."""
+    out = _stored(path.chain, path.pos)
+    put_in = path.feed_work + path.inserted
+    lost = path.dissipated_snaps + path.dissipated_releases + path.dissipated_steps
+    out.update({"initial": path.initial_energy, "feed_work": path.feed_work,
+                "inserted": path.inserted, "input_total": put_in,
+                "dissipated_snaps": path.dissipated_snaps,
+                "dissipated_releases": path.dissipated_releases,
+                "dissipated_steps": path.dissipated_steps, "dissipated_total": lost,
+                "residual": out["stored_total"] - path.initial_energy - put_in + lost})
+    return out
+
+
 def _write_frames(sink, frames: qpath.Frames, c: Chain, v0: float) -> None:
     for fed, pos in zip(frames.fed, frames.pos):
         sink.append(fed / v0, pos, np.zeros_like(pos), _stored(c, pos))
@@ -92,7 +108,8 @@ def _report(path: qpath.Path, fold: dict[str, Any]) -> dict[str, Any]:
         "first_fold": fold,
         "snaps": [{"fed_length_lc": j["fed"] / l_c, "moved_lc": j["moved"] / l_c,
                    "step_a0": j["step"] / path.chain.a0,
-                   "lowest_eigenvalue_before": j["lowest_eigenvalue"]} for j in path.jumps],
+                   "lowest_eigenvalue_before": j["lowest_eigenvalue"],
+                   "dissipated": j["dissipated"]} for j in path.jumps],
         "releases": len(path.releases),
         "newton_iterations": path.newton,
         "max_residual_weights": path.residual,
@@ -113,7 +130,7 @@ def _summary(problem: Problem, path: qpath.Path, frames: qpath.Frames, wall: flo
                   "fed_length": path.fed, "newton_iterations": path.newton,
                   "max_bending_angle_deg": float(np.degrees(np.abs(
                       turning_angles(path.pos)).max(initial=0.0)))},
-        "energy": _stored(path.chain, path.pos),
+        "energy": _budget(path),
         "folds": {"touchdowns": len(tds), "touchdown_times": [f / v0 for f, _, _ in tds],
                   "touchdown_particles": [i for _, i, _ in tds]},
         "quasistatic": _report(path, fold),
