@@ -344,13 +344,11 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
              resume: bool = False,
              analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None,
              on_frame: Callable[[st.State], None] | None = None) -> Result:
-    """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there.
-
-    ``resume=True`` continues from ``out/checkpoint.npz``; the result is the same as an
-    uninterrupted run (the kernel is deterministic and frames fall on the same steps).
-    ``analyse(out, frames, summary)`` returns entries merged into the summary (fold
-    analysis); ``on_frame(state)`` is called after each frame.
-    """
+    """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there
+    (method ``quasistatic``: a path of equilibria, :mod:`.statics.run`). ``resume=True``
+    continues from ``out/checkpoint.npz``, the same result as an uninterrupted run (the
+    kernel is deterministic, frames fall on the same steps); ``analyse(out, frames,
+    summary)`` returns entries merged into the summary; ``on_frame(state)`` runs per frame."""
     if problem.numerics.method == STATIC_METHOD:
         return _static_result(problem, out, analyse)
     method = METHODS[problem.numerics.method]
