@@ -371,7 +371,7 @@ STUDY = Study(
     "quasistatic-limit", "Quasistatic limit by equilibrium continuation: w_f, h_f vs a0, "
     "H, l_c/h", "Figs. 2-3 (Sec. III B)",
     defaults={"spacings_lc": [0.1, 0.05, 0.025, 0.0125], "height_lc": 9.0,
-              "spacing_lc": 0.05, "heights_lc": [6.0, 9.0, 12.0],
+              "spacing_lc": 0.05, "heights_lc": [6.0, 9.0, 12.0, 18.0],
               "slenderness": [20.0, 10.0, 5.0], "settle_lc": 2.0, "max_fed_lc": 16.0,
               "steps_per_particle": [8, 16]},
     quick={"spacings_lc": [0.1, 0.05], "spacing_lc": 0.1, "heights_lc": [6.0, 9.0],
