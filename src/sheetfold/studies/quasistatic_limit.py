@@ -57,7 +57,8 @@ def _snap(path, l_c: float) -> dict[str, Any] | None:
 
 
 def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None, *,
-          shapes: bool = False, steps_per_particle: int | None = None) -> dict[str, Any]:
+          shapes: bool = False, steps_per_particle: int | None = None,
+          perturbation: float | None = None) -> dict[str, Any]:
     """One path to ``settle_lc`` l_c past the first fold's closing: curve 6's widths and
     height, the closing, the path's bookkeeping (and the curves' shapes if ``shapes``)."""
     from .. import config
@@ -69,6 +70,8 @@ def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None,
     d["run"]["fed_length_lc"] = s["max_fed_lc"]
     if ratio is not None:
         d["sheet"]["youngs_modulus"] = youngs_for_slenderness(ratio)
+    if perturbation is not None:
+        d["numerics"]["perturbation"] = perturbation
     problem = config.from_dict(d)
     start = time.monotonic()
     steps = steps_per_particle or STEPS_PER_PARTICLE
@@ -77,6 +80,7 @@ def _case(s: dict[str, Any], spacing: float, height: float, ratio: float | None,
     l_c = problem.derived.gravitobending_length
     row: dict[str, Any] = {"spacing_lc": spacing, "height_lc": height,
                            "steps_per_particle": steps,
+                           "perturbation": problem.numerics.options.perturbation,
                            "slenderness": l_c / problem.sheet.thickness,
                            "youngs_modulus": problem.sheet.youngs_modulus,
                            "wall_seconds": time.monotonic() - start,
@@ -291,6 +295,10 @@ def run(ctx: Context) -> dict[str, Any]:
     step = [_case(s, max(s["spacings_lc"]), s["height_lc"], None, steps_per_particle=n)
             for n in s["steps_per_particle"]]
     done.update({("step", r["steps_per_particle"]): r for r in step})
+    # the start's symmetry-breaking tilt [rad] (the default 1e-3 is the spacing series')
+    tilt = [_case(s, s["spacing_lc"], s["height_lc"], None, perturbation=t)
+            for t in s["perturbations"]]
+    done.update({("tilt", r["perturbation"]): r for r in tilt})
     closed = [r for r in spacing if r["closed"]]
     limit = {k: extrapolate([r["spacing_lc"] for r in closed], [r[k] for r in closed])
              for k in ("width_from_feed_lc", "fold_height_lc", "fed_at_close_lc",
@@ -298,6 +306,7 @@ def run(ctx: Context) -> dict[str, Any]:
     dynamic = _dynamic(ctx)
     every = list(done.values())
     return {"spacing": spacing, "heights": heights, "slenderness": slender, "step": step,
+            "perturbation": tilt,
             "limit": limit,
             "extensibility": {k: extensibility(slender, k)
                               for k in ("width_from_feed_lc", "fold_height_lc")},
@@ -373,7 +382,7 @@ STUDY = Study(
     defaults={"spacings_lc": [0.1, 0.05, 0.025, 0.0125], "height_lc": 9.0,
               "spacing_lc": 0.05, "heights_lc": [6.0, 9.0, 12.0, 18.0],
               "slenderness": [20.0, 10.0, 5.0], "settle_lc": 2.0, "max_fed_lc": 16.0,
-              "steps_per_particle": [8, 16]},
+              "steps_per_particle": [8, 16], "perturbations": [1e-4, 1e-2]},
     quick={"spacings_lc": [0.1, 0.05], "spacing_lc": 0.1, "heights_lc": [6.0, 9.0],
-           "slenderness": [10.0], "steps_per_particle": []},
+           "slenderness": [10.0], "steps_per_particle": [], "perturbations": []},
     run=run, plot=plot)

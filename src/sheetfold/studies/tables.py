@@ -159,7 +159,9 @@ def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
 
 
 def _spacing_cell(r: dict[str, Any]) -> str:
-    return f"{r['spacing_lc']:g}, a0 / {r.get('steps_per_particle', 4)}"
+    tilt = r.get("perturbation", 1e-3)
+    return (f"{r['spacing_lc']:g}, a0 / {r.get('steps_per_particle', 4)}"
+            + (f", tilt {tilt:g} rad" if tilt != 1e-3 else ""))
 
 
 def _snap_cell(j: dict[str, Any] | None) -> str:
@@ -185,10 +187,10 @@ def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
              "snaps (largest: moved, step, lowest eigenvalue before) | "
              "contact ratio | wall |", "|---" * 13 + "|"]
     seen = set()
-    for part in ("spacing", "heights", "slenderness", "step"):
+    for part in ("spacing", "heights", "slenderness", "step", "perturbation"):
         for r in doc.get(part, []):
             key = (r["spacing_lc"], r["height_lc"], round(r["slenderness"], 3),
-                   r.get("steps_per_particle"))
+                   r.get("steps_per_particle"), r.get("perturbation"))
             if key in seen:
                 continue
             seen.add(key)
