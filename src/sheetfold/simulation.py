@@ -34,6 +34,7 @@ from .forces.air import Air
 from .forces.contact import Ground
 from .interrupts import STOP_SIGNALS
 from .model import Model, Setup, build
+from .timestep import STATIC_METHOD
 from .params import (FREE_CHAIN_FEED, MAX_BENDING_ANGLE, Numerics, ParameterError, Problem,
                      Sheet, derive)
 
@@ -273,6 +274,9 @@ def prepare_chain(chain: Chain, sheet: Sheet, numerics: Numerics | None = None, 
                        n_particles=None)
     surface = surface or Ground()
     d = derive(sheet, FREE_CHAIN_FEED, numerics, ground=ground, surface=surface)
+    if numerics.method == STATIC_METHOD:
+        raise ParameterError("numerics.method", numerics.method, "a time integrator",
+                             "the quasistatic method follows fed sheets only (sheetfold run)")
     method = METHODS[numerics.method]
     if dt is None:
         dt = numerics.dt or method.auto_dt(d)
@@ -342,15 +346,13 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
              analyse: Callable[[Path | None, io.MemoryFrames | None, dict], dict] | None = None,
              on_frame: Callable[[st.State], None] | None = None,
              start_shape: tuple[np.ndarray, np.ndarray] | None = None) -> Result:
-    """Run the fed-sheet problem; with ``out``, write trajectory, summary and checkpoints there.
-
-    ``resume=True`` continues from ``out/checkpoint.npz``; the result is the same as an
-    uninterrupted run (the kernel is deterministic and frames fall on the same steps).
-    ``analyse(out, frames, summary)`` returns entries merged into the summary (fold
-    analysis); ``on_frame(state)`` is called after each frame.  ``start_shape``: the
-    sheet's positions and velocities to start from instead of the hanging sheet
-    (:func:`sheetfold.feeding.initial_state`; not recorded in the run's config).
-    """
+    """Run the fed-sheet problem, writing trajectory, summary, checkpoints to ``out`` (method
+    quasistatic: :mod:`.statics.run`). ``resume``: from ``out/checkpoint.npz``, the same as
+    an uninterrupted run; ``analyse(out, frames, summary)``: entries for the summary;
+    ``on_frame(state)``: per frame; ``start_shape``: (positions, velocities) instead of the
+    hanging sheet (:func:`.feeding.initial_state`; not in the config, not quasistatic)."""
+    if problem.numerics.method == STATIC_METHOD:
+        return _static_result(problem, out, analyse)
     method = METHODS[problem.numerics.method]
     out = Path(out) if out is not None else None
     if sleeping_off(problem):
@@ -419,6 +421,19 @@ def simulate(problem: Problem, out: Path | str | None = None, *, progress: bool 
     if status == "unstable":
         raise UnstableRunError(msg, result)
     return result
+
+
+def _static_result(problem: Problem, out: Path | str | None, analyse) -> Result:
+    """A ``quasistatic`` run (:mod:`.statics.run`): its final state as a Result's."""
+    from .statics.run import simulate_static
+
+    summary, frames, pos = simulate_static(problem, out, analyse=analyse)
+    _, c, model = feeding.initial_state(problem)
+    s = st.State.allocate(pos, np.zeros_like(pos), np.zeros(len(pos), dtype=np.uint8),
+                          len(pos), ledger_size=len(model.ledger),
+                          history_rows=model.history_rows)
+    return Result("completed", summary["message"], s, c, model, frames, summary,
+                  Path(out) if out is not None else None)
 
 
 def _resumed(ck, model: Model, clock: _Clock) -> tuple[st.State, float]:
