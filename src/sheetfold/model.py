@@ -25,7 +25,7 @@ import numpy as np
 
 from . import state as st
 from .forces import (air, axial, axial_arms, bending, bending_arms, contact, friction, gravity,
-                     self_contact)
+                     pair_list, self_contact)
 from .forces.air import Air
 from .forces.contact import Ground
 from .forces.compose import ledger_slots
@@ -85,6 +85,14 @@ class Model:
     def has_pairs(self) -> bool:
         """Whether a module acts on pairs of the sheet's segments (self-contact)."""
         return any(m.ACTS_ON == "pair" for m in self.modules)
+
+    def pair_list(self, capacity: int):
+        """The empty neighbour list a kernel call starts with (``forces.pair_list``), or
+        None for a model without a pair module that keeps one (its kernels hold no code
+        for it)."""
+        if any(getattr(m, "LISTED", False) for m in self.modules):
+            return pair_list.allocate(capacity)
+        return None
 
     @property
     def history_rows(self) -> int:

@@ -129,9 +129,10 @@ def _hook(kind: str, args: str, body: Callable[..., list[str]], history: bool = 
     return decorate
 
 
-def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False,
-         history: list[int] | None = None) -> list[str]:
-    """Lines that add the ``n`` results of ``call`` (formatted with the module index) over
+def _sum(call: str | Callable[[int, Any], str], mods, fallback: str, n: int = 1,
+         ledger: bool = False, history: list[int] | None = None) -> list[str]:
+    """Lines that add the ``n`` results of ``call`` (formatted with the module index, or
+    ``call(index, module)``) over
     the modules in order, the first module's as it is (bit for bit what one module gives).
 
     With ``ledger``, each call also returns its module's ledger increments, one trailing
@@ -146,7 +147,8 @@ def _sum(call: str, mods, fallback: str, n: int = 1, ledger: bool = False,
         own = [f"{v}_{i}" for v in names]
         entries = [f"l{e}_{i}" for e in range(len(m.LEDGER))] if ledger else []
         at = {"h": history[k]} if history is not None else {}
-        lines.append(f"{', '.join(own + entries)} = {call.format(i=i, **at)}")
+        text = call(i, m) if callable(call) else call.format(i=i, **at)
+        lines.append(f"{', '.join(own + entries)} = {text}")
         lines += [f"{v} = {v}_{i}" if k == 0 else f"{v} = {v} + {v}_{i}" for v in names]
         ledger_terms += entries
     if ledger:
@@ -421,14 +423,39 @@ def has_pairs(forces):
 _hook("pair", "forces", lambda mods: [f"return {bool(mods)}"])(has_pairs)
 
 
-def pair_forces(forces, pos, vel, lo, n, fx, fy):
+def pair_forces(forces, pos, vel, lo, n, fx, fy, pairs):
     """Add the pair terms' forces on particles lo .. n-1 to the rows fx, fy (each module
-    finds its own pairs); returns their ledger tuple (dashpot powers)."""
+    finds its own pairs; one with ``LISTED`` on the neighbour list ``pairs``, which
+    :func:`pair_list` brought up to date); returns their ledger tuple (dashpot powers)."""
 
 
-_hook("pair", "forces, pos, vel, lo, n, fx, fy",
-      lambda mods: _sum("m{i}.forces(forces[{i}], pos, vel, lo, n, fx, fy)", mods, "()", 0, True),
+def _pair_call(i, m) -> str:
+    if getattr(m, "LISTED", False):
+        return f"m{i}.listed_forces(forces[{i}], pairs, pos, vel, lo, n, fx, fy)"
+    return f"m{i}.forces(forces[{i}], pos, vel, lo, n, fx, fy)"
+
+
+_hook("pair", "forces, pos, vel, lo, n, fx, fy, pairs",
+      lambda mods: _sum(_pair_call, mods, "()", 0, True),
       inline=False)(pair_forces)
+
+
+def pair_list(forces, pairs, pos, n):
+    """The neighbour list of the pair module with ``LISTED`` (at most one) brought up to
+    date for ``pos`` (``pairs`` itself, or a new one with more room); ``pairs`` as it is
+    without one (no code)."""
+
+
+def _pair_list_body(mods) -> list[str]:
+    listed = [(i, m) for i, m in mods if getattr(m, "LISTED", False)]
+    if len(listed) > 1:
+        raise TypeError("a model has at most one pair module with a neighbour list")
+    if not listed:
+        return ["return pairs"]
+    return [f"return m{listed[0][0]}.update_list(forces[{listed[0][0]}], pairs, pos, n)"]
+
+
+_hook("pair", "forces, pairs, pos, n", _pair_list_body, inline=False)(pair_list)
 
 
 # -- the ground and friction ----------------------------------------------------------------

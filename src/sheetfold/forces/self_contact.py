@@ -35,9 +35,13 @@ methods (4 k dt^2 + 8 c dt = (1/4 + 2.8 zeta) m there).  Friction's regulariser 
 c_t = sqrt(k m / 2): below |v_t| = mu f_n / c_t (~1e-3 mu m/s for the paper's sheet) the
 layers creep instead of sticking.
 
-Broad phase: a spatial hash of the particles on cells of side L_max + D (L_max the
-longest segment), rebuilt each call; a segment is found from its lower end in the 3 x 3
-cells round p.  O(N) per call for a sheet of bounded local density (no all-pairs).
+Broad phase: a neighbour (Verlet) list (:mod:`.pair_list`) of the pairs within
+D + skin, kept over a kernel call's steps and rebuilt (a spatial hash, O(N) for a sheet of
+bounded local density) only when a particle may have moved by half the skin or a
+particle was fed; its pairs are evaluated in the order of an all-pairs search
+(:func:`all_pairs_forces`), so the forces are the same bit for bit whenever it was built.
+The kernels reach it through :func:`update_list` and :func:`listed_forces`;
+:func:`forces` and :func:`energy` build one of their own for the pairs within D.
 """
 
 from __future__ import annotations
@@ -50,8 +54,12 @@ import numpy as np
 from numba import njit
 
 from ..keys import key
+from . import pair_list
+from .pair_list import closest as _closest
 
 ACTS_ON = "pair"
+#: the kernels keep a neighbour list for it (update_list, listed_forces)
+LISTED = True
 STORED = "self_contact"
 LEDGER = ("dissipated_self_contact_damping", "dissipated_self_friction")
 DISSIPATIVE = True
@@ -128,57 +136,6 @@ def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
     return [("across", "anywhere", 4.0 * k.k, 4.0 * (k.c + k.c_t))]
 
 
-# -- broad phase --------------------------------------------------------------------------
-
-@njit(cache=True, error_model="numpy")
-def _grid(pos, n, cell):
-    """A spatial hash of particles 0 .. n-1: bucket heads, next links, each one's cell."""
-    size = 16
-    while size < 2 * n:
-        size *= 2
-    head = np.full(size, -1, np.int64)
-    nxt = np.empty(n, np.int64)
-    cells = np.empty((n, 2), np.int64)
-    for i in range(n):
-        cx = np.int64(math.floor(pos[i, 0] / cell))
-        cy = np.int64(math.floor(pos[i, 1] / cell))
-        cells[i, 0] = cx
-        cells[i, 1] = cy
-        h = _bucket(cx, cy, size)
-        nxt[i] = head[h]
-        head[h] = i
-    return head, nxt, cells
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _bucket(cx, cy, size):
-    return ((cx * np.int64(73856093)) ^ (cy * np.int64(19349663))) & (size - 1)
-
-
-@njit(cache=True, error_model="numpy")
-def _longest(pos, n):
-    longest = 0.0
-    for j in range(n - 1):
-        dx = pos[j + 1, 0] - pos[j, 0]
-        dy = pos[j + 1, 1] - pos[j, 1]
-        longest = max(longest, dx * dx + dy * dy)
-    return math.sqrt(longest)
-
-
-# -- narrow phase -------------------------------------------------------------------------
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _closest(pos, p, j):
-    """Closest point of segment (j, j+1) to particle p: (t, rx, ry, d^2), r = p - q."""
-    ax, ay = pos[j, 0], pos[j, 1]
-    ex, ey = pos[j + 1, 0] - ax, pos[j + 1, 1] - ay
-    px, py = pos[p, 0] - ax, pos[p, 1] - ay
-    t = (px * ex + py * ey) / (ex * ex + ey * ey)
-    t = min(max(t, 0.0), 1.0)
-    rx, ry = px - t * ex, py - t * ey
-    return t, rx, ry, rx * rx + ry * ry
-
-
 @njit(cache=True, error_model="numpy", inline="always")
 def _distance2(pos, p, j, n):
     """Squared distance of particle p to segment j; inf if j is no segment or holds p."""
@@ -197,43 +154,35 @@ def _counted(pos, p, j, n, d2):
     return _distance2(pos, p, j - 1, n) > d2 and _distance2(pos, p, j + 1, n) >= d2
 
 
-#: what :func:`_sweep` does with each pair it finds
-FORCES, ENERGY, GAPS = 0, 1, 2
+@njit(cache=True, error_model="numpy")
+def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, apply):
+    """The listed pairs (particle p, segment seg[start[p]:start[p+1]]) in order, p then j
+    ascending: those of an all-pairs search, in its order (:func:`all_pairs_forces`).
+    With ``apply``, each counted contact's force is added to fx, fy (rows lo .. n-1); else
+    only the stored energy is summed.  Returns (stored energy, dashpot, friction power)."""
+    out = np.zeros(3)  # stored, dashpot, friction
+    d2max = k.d * k.d
+    for p in range(n):
+        for i in range(start[p], start[p + 1]):
+            j = seg[i]
+            if p >= lo or j + 1 >= lo:
+                _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out)
+    return out[0], out[1], out[2]
 
 
 @njit(cache=True, error_model="numpy")
-def _sweep(k, pos, vel, lo, n, fx, fy, mode):
-    """Every pair (particle p, segment j not holding it) the broad phase finds, and per
-    ``mode``: FORCES, each counted contact's force added to fx, fy (rows lo .. n-1);
-    ENERGY, only the stored energy; GAPS, the smallest distance and the crossings (on
-    cells of 2 L_max + D: a crossing pair's lower ends are within 2 L_max).  Returns
-    (stored energy, dashpot power, friction power, smallest distance, crossings)."""
-    out = np.zeros(4)  # stored, dashpot, friction, crossings
-    smallest = np.inf
+def all_pairs_forces(k, pos, vel, lo, n, fx, fy):
+    """:func:`forces` by an all-pairs search, every (p, j) in order (O(N^2): the
+    definition the neighbour list is tested against)."""
+    out = np.zeros(3)
     if n < 4:
-        return 0.0, 0.0, 0.0, smallest, 0
-    longest = _longest(pos, n)
-    cell = (2.0 * longest if mode == GAPS else longest) + k.d
-    head, nxt, cells = _grid(pos, n, cell)
-    size = head.shape[0]
+        return 0.0, 0.0
     d2max = k.d * k.d
     for p in range(n):
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
-                cx = cells[p, 0] + ox
-                cy = cells[p, 1] + oy
-                j = head[_bucket(cx, cy, size)]
-                while j >= 0:
-                    if cells[j, 0] == cx and cells[j, 1] == cy and j + 1 < n \
-                            and j != p and j != p - 1:
-                        if mode == GAPS:
-                            smallest = min(smallest, math.sqrt(_closest(pos, p, j)[3]))
-                            if p + 1 < n and j >= p + 2 and _crosses(pos, p, j):
-                                out[3] += 1.0
-                        elif p >= lo or j + 1 >= lo:
-                            _pair(k, pos, vel, p, j, n, lo, fx, fy, mode == FORCES, d2max, out)
-                    j = nxt[j]
-    return out[0], out[1], out[2], smallest, int(out[3])
+        for j in range(n - 1):
+            if j != p and j != p - 1 and (p >= lo or j + 1 >= lo):
+                _pair(k, pos, vel, p, j, n, lo, fx, fy, True, d2max, out)
+    return out[1], out[2]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -281,16 +230,38 @@ def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply):
 
 @njit(cache=True, error_model="numpy")
 def forces(k, pos, vel, lo, n, fx, fy):
-    """The pair hook: contact forces on particles lo .. n-1 (every particle is an obstacle,
-    asleep or not); returns the ledger powers (dashpot, friction)."""
-    _, p_damp, p_fric, _, _ = _sweep(k, pos, vel, lo, n, fx, fy, FORCES)
-    return p_damp, p_fric
+    """Contact forces on particles lo .. n-1 (every particle is an obstacle, asleep or
+    not), on the pairs within D now; returns the ledger powers (dashpot, friction)."""
+    if n < 4:
+        return 0.0, 0.0
+    start, seg = pair_list.fresh(pos, n, k.d)
+    return _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, True)[1:]
+
+
+@njit(cache=True, error_model="numpy")
+def update_list(k, pairs, pos, n):
+    """The pair hook's neighbour list (:mod:`.pair_list`) brought up to date for ``pos``."""
+    if n < 4:
+        return pairs
+    return pair_list.update(pairs, pos, n, k.d)
+
+
+@njit(cache=True, error_model="numpy")
+def listed_forces(k, pairs, pos, vel, lo, n, fx, fy):
+    """The pair hook: :func:`forces` on the pairs of ``pairs`` (:func:`update_list` made
+    it hold every pair within D), bit for bit :func:`forces`."""
+    if n < 4:
+        return 0.0, 0.0
+    return _evaluate(k, pos, vel, lo, n, fx, fy, pairs.start, pairs.seg, True)[1:]
 
 
 @njit(cache=True, error_model="numpy")
 def energy(k, pos, n):
+    if n < 4:
+        return 0.0
     empty = np.zeros(0)
-    return _sweep(k, pos, pos, 0, n, empty, empty, ENERGY)[0]
+    start, seg = pair_list.fresh(pos, n, k.d)
+    return _evaluate(k, pos, pos, 0, n, empty, empty, start, seg, False)[0]
 
 
 # -- what a run reports -------------------------------------------------------------------
@@ -315,9 +286,28 @@ def _side(pos, j, p):
 @njit(cache=True, error_model="numpy")
 def gaps(k, pos, n):
     """(smallest distance between non-adjacent segments, pairs of segments that cross),
-    over the pairs the broad phase finds (all within D; inf if there are none)."""
-    empty = np.zeros(0)
-    _, _, _, smallest, crossings = _sweep(k, pos, pos, 0, n, empty, empty, GAPS)
+    over the pairs (p, j) the spatial hash finds on cells of 2 L_max + D (all within
+    L_max + D, and every crossing pair: their lower ends are within 2 L_max; inf if
+    there are none)."""
+    smallest = np.inf
+    crossings = 0
+    if n < 4:
+        return smallest, crossings
+    head, nxt, cells = pair_list.grid(pos, n, 2.0 * pair_list.longest(pos, n) + k.d)
+    size = head.shape[0]
+    for p in range(n):
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                cx = cells[p, 0] + ox
+                cy = cells[p, 1] + oy
+                j = head[pair_list.bucket(cx, cy, size)]
+                while j >= 0:
+                    if cells[j, 0] == cx and cells[j, 1] == cy and j + 1 < n \
+                            and j != p and j != p - 1:
+                        smallest = min(smallest, math.sqrt(_closest(pos, p, j)[3]))
+                        if p + 1 < n and j >= p + 2 and _crosses(pos, p, j):
+                            crossings += 1
+                    j = nxt[j]
     return smallest, crossings
 
 

@@ -427,12 +427,14 @@ def _keep_for_diagnosis(scr, i, err_part, mis_x, mis_y, gsx, gsy, f_n, rebound, 
 
 
 @njit(cache=True, error_model="numpy", fastmath=KERNEL_MATH)
-def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows):
+def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows,
+            pairs=None):
     """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
     ``scr`` (capacity, N_SCRATCH), ``bw`` (N_BENDING_ROWS, capacity) and ``pair_rows``
-    (capacity or 0 without pair terms, 6) are scratch; ``sleep``: None or True.
+    (capacity or 0 without pair terms, 6) are scratch; ``sleep``: None or True; ``pairs``:
+    the pair modules' neighbour list (``forces.pair_list``, not built; None without).
     Returns FULL, before a step, when a fed particle might not fit, exactly like the
     reference kernel.
     """
@@ -475,8 +477,8 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
         known = (ANGLES if split else GEOMETRY) if same_chain else NOTHING
         d_bend, max_angle = _bending(s.pos, s.vel, n, forces, bw, awake, known, s.history)
         w_bound = _kick(s, bw, scr, n, dt, m, _FIRST_KICK, awake, midpoint)
-        d_pair, w_pair = pair_kick(s, forces, awake, n, dt, m, pair_rows, _FIRST_KICK,
-                                   scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1])
+        d_pair, w_pair, pairs = pair_kick(s, forces, awake, n, dt, m, pair_rows, _FIRST_KICK,
+                                          scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1], pairs)
         w_bound += w_pair  # self-contact's kicks, taken like bending's (none without it)
         # 2. implicit stage: one Newton step about the predictor; contact active set
         _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_chain, ground,
@@ -490,8 +492,8 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
         # the rheology arms, once a step (no code without them)
         err, segment_ledger = advance_histories(s, scr, bw, lo, n, forces, dt, err,
                                                 fc.segment_ledger_of(forces, d_axial))
-        d_pair2, w_pair = pair_kick(s, forces, awake, n, dt, m, pair_rows, _SECOND_KICK,
-                                    scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1])
+        d_pair2, w_pair, pairs = pair_kick(s, forces, awake, n, dt, m, pair_rows, _SECOND_KICK,
+                                           scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1], pairs)
         w_bound += w_pair
         d_pair = fc.ledger_mean(d_pair, d_pair2)
         # 5. second bending kick (midpoint: velocity Verlet)
@@ -554,9 +556,12 @@ class _ImplicitBase(Method):
         k = model.constants(contact)
         e = contact.restitution(k) if k is not None else 1.0
         # the pair terms' scratch rows (none without pair terms: the kick is no code then)
+        # and their neighbour list (an argument only for a model that keeps one)
+        pairs = model.pair_list(cap)
         return kernel_for(advance, model)(state, c, model.forces, nsteps, cls.scheme, e,
                        np.empty((cap, N_SCRATCH)), np.empty((N_BENDING_ROWS, cap)), sleep_arg(c),
-                       np.empty((cap if model.has_pairs else 0, 6)))
+                       np.empty((cap if model.has_pairs else 0, 6)),
+                       *(() if pairs is None else (pairs,)))
 
     @staticmethod
     def _check_history(model: Model) -> None:

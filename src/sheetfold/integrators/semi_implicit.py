@@ -103,14 +103,17 @@ N_ROWS = 6  # without the pair rows (for internal_forces)
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
-def _pairs(s, forces, awake, n):
+def _pairs(s, forces, awake, n, pairs):
     """The pair terms' forces on particles awake .. n-1 into rows W_PAIR_X, W_PAIR_Y (no
-    code at all for a model without pair terms); returns their ledger tuple (powers)."""
+    code at all for a model without pair terms); returns their ledger tuple (powers) and
+    the neighbour list ``pairs`` (``forces.pair_list``: it may be a new one)."""
     if fc.has_pairs(forces):
         for i in range(awake, n):
             s.work[W_PAIR_X, i] = 0.0
             s.work[W_PAIR_Y, i] = 0.0
-    return fc.pair_forces(forces, s.pos, s.vel, awake, n, s.work[W_PAIR_X], s.work[W_PAIR_Y])
+    pairs = fc.pair_list(forces, pairs, s.pos, n)
+    return fc.pair_forces(forces, s.pos, s.vel, awake, n, s.work[W_PAIR_X], s.work[W_PAIR_Y],
+                          pairs), pairs
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
@@ -250,11 +253,12 @@ def _move(s, c, forces, awake, n, u):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
-def advance(s, c, forces, nsteps, sleep=None):
+def advance(s, c, forces, nsteps, sleep=None, pairs=None):
     """Advance the state ``s`` by ``nsteps`` steps of the semi-implicit Euler scheme.
 
     ``c``: the integrators' constants (:class:`sheetfold.state.Constants`); ``forces``:
-    the model's tuple of module constants.  ``sleep``: None (no sleeping) or True.  numba
+    the model's tuple of module constants.  ``sleep``: None (no sleeping) or True.
+    ``pairs``: the pair modules' neighbour list (``forces.pair_list``; None without).  numba
     compiles each case separately and drops the sleeping code from the first (with it the
     loops start at a run-time index, ~10 % slower per particle-step, measured).
 
@@ -285,7 +289,7 @@ def advance(s, c, forces, nsteps, sleep=None):
             awake = s.counts[C_ASLEEP]
         d_seg, d_hinge, max_angle = _resultants(s.pos, s.vel, n, forces, w, s.history, dt,
                                                 awake)
-        d_pair = _pairs(s, forces, awake, n)
+        d_pair, pairs = _pairs(s, forces, awake, n, pairs)
         if fc.has_ground(forces) and landing_due:
             _landings(s, awake, n, t, gap)
         d_num, d_fric, d_cont, w_bound, d_part, landings = _move(s, c, forces, awake, n, u)
@@ -307,4 +311,6 @@ class SemiImplicitEuler(Method):
 
     @staticmethod
     def advance(state, c, model: Model, nsteps: int) -> int:
-        return kernel_for(advance, model)(state, c, model.forces, nsteps, sleep_arg(c))
+        pairs = model.pair_list(len(state.pos))  # an argument only for a model that keeps one
+        return kernel_for(advance, model)(state, c, model.forces, nsteps, sleep_arg(c),
+                                          *(() if pairs is None else (pairs,)))

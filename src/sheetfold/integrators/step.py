@@ -152,7 +152,7 @@ def sleep_arg(c) -> bool | None:
 
 
 @njit(error_model="numpy", fastmath=KERNEL_MATH)  # not cached: see kernel_for
-def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impulse):
+def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impulse, pairs):
     """The pair terms (self-contact) as explicit kicks for the implicit methods, the way
     they take bending: a particle with kappa = 1 (at the ground, or every particle of a
     backward-Euler scheme) gets the whole kick dt F(x, v) before the stage, into the
@@ -162,8 +162,10 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
     the step's start, whose x it keeps in ``rows`` (capacity, 6: F, v, x), and after it
     with F(x', (x' - x) / dt), the step's mean velocity (a layer at rest then ends its
     steps at rest).  Explicit, so the pair stiffness bounds dt (forces/self_contact.py).
-    Returns (the ledger powers, the constraint work on held components).  A model
-    without pair terms gets no code here at all (a compile-time constant).
+    ``pairs``: the pair modules' neighbour list (``forces.pair_list``; None without).
+    Returns (the ledger powers, the constraint work on held components, the neighbour
+    list: it may be a new one).  A model without pair terms gets no code here at all (a
+    compile-time constant).
     """
     w_bound = 0.0
     vel = s.vel
@@ -178,7 +180,8 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
                     rows[i, 4 + d] = s.pos[i, d]
         if after:
             vel = rows[:, 2:4]
-    powers = fc.pair_forces(forces, s.pos, vel, awake, n, rows[:, 0], rows[:, 1])
+    pairs = fc.pair_list(forces, pairs, s.pos, n)
+    powers = fc.pair_forces(forces, s.pos, vel, awake, n, rows[:, 0], rows[:, 1], pairs)
     if fc.has_pairs(forces):
         for i in range(awake, n):
             whole = kappa[i] == 1.0
@@ -193,4 +196,4 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
                     w_bound -= rows[i, d] * s.vel[i, d] * h
                 else:
                     s.vel[i, d] += rows[i, d] / m * h
-    return powers, w_bound
+    return powers, w_bound, pairs
