@@ -1,12 +1,15 @@
 """Self-contact on a folding run: what it costs and what it keeps (issue #11 section 3).
 
-    python bench/self_contact.py [--method fast] [--fed-length-lc 100] [--json FILE]
+    python bench/self_contact.py [--method fast] [--fed-length-lc 100] [--repeats 3]
+                                 [--json FILE]
 
 The paper's dynamic case (examples/steady.toml: H = 9 l_c, Fr = 0.5, mu/mu_* = 2) run
 for the fed length with ``[sheet] self_contact`` off and on, in one process after a
 warm-up of both (no compile time in the timings), sleeping off in both (self-contact
-switches it off).  Reports per run the CPU seconds (``time.process_time``: the machine is
-shared) and their ratio on / off, the smallest gap between non-adjacent segments over
+switches it off), ``--repeats`` times each, off and on alternating (a drift of the shared
+machine's load hits both alike).  Reports per run the wall seconds (``time.perf_counter``)
+and CPU seconds (``time.process_time``: what a shared machine's load disturbs less), their
+medians over the repeats and the ratios of the medians on / off, the smallest gap between non-adjacent segments over
 the run in units of h, the crossings, the energy budget's residual over the energy put
 in, the touchdowns and the fold metrics.
 """
@@ -15,6 +18,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import statistics
 import time
 from pathlib import Path
 
@@ -33,15 +39,15 @@ def problem(method: str, fed_length_lc: float, on: bool):
 
 def one(method: str, fed_length_lc: float, on: bool) -> dict:
     p = problem(method, fed_length_lc, on)
-    start = time.process_time()
+    start, wall = time.process_time(), time.perf_counter()
     res = simulate(p, analyse=runs.summarise_run)
-    cpu = time.process_time() - start
+    cpu, wall = time.process_time() - start, time.perf_counter() - wall
     s, e = res.summary, res.summary["energy"]
     stats = s["stats"]
     gap = stats.get("min_self_gap")
     h = p.sheet.thickness
     return {
-        "self_contact": on, "cpu_seconds": cpu, "status": s["status"],
+        "self_contact": on, "cpu_seconds": cpu, "wall_seconds": wall, "status": s["status"],
         "simulated_seconds": stats["simulated_seconds"], "n_particles": stats["n_particles"],
         "min_self_gap_h": None if gap is None else gap / h,
         "self_crossings": stats.get("self_crossings"),
@@ -57,21 +63,39 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--method", default="fast")
     ap.add_argument("--fed-length-lc", type=float, default=100.0)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error(f"--repeats {args.repeats}: must be >= 1")
     for on in (False, True):  # warm-up: compile (or load) both kernels
         one(args.method, 0.05, on)
-    rows = [one(args.method, args.fed_length_lc, on) for on in (False, True)]
+    repeats = [[one(args.method, args.fed_length_lc, on) for on in (False, True)]
+               for _ in range(args.repeats)]
     out = {"command": f"python bench/self_contact.py --method {args.method} "
-                      f"--fed-length-lc {args.fed_length_lc:g}",
+                      f"--fed-length-lc {args.fed_length_lc:g} --repeats {args.repeats}",
            "method": args.method, "fed_length_lc": args.fed_length_lc,
-           "cpu_ratio_on_over_off": rows[1]["cpu_seconds"] / rows[0]["cpu_seconds"],
-           "runs": rows}
+           "repeats": args.repeats, "machine": machine()}
+    for clock in ("wall", "cpu"):
+        off, on = ([r[i][f"{clock}_seconds"] for r in repeats] for i in (0, 1))
+        out[f"{clock}_seconds_off"], out[f"{clock}_seconds_on"] = off, on
+        out[f"{clock}_ratio_on_over_off"] = statistics.median(on) / statistics.median(off)
+    out["runs"] = repeats[-1]  # the physics is the same in every repeat (deterministic)
     text = json.dumps(out, indent=1, default=float)
     print(text)
     if args.json:
         args.json.write_text(text + "\n")
     return 0
+
+
+def machine() -> dict:
+    """What the timings ran on."""
+    info = Path("/proc/cpuinfo")
+    names = [line.split(":", 1)[1].strip() for line in
+             (info.read_text().splitlines() if info.exists() else []) if line.startswith("model name")]
+    return {"processor": names[0] if names else platform.machine(),
+            "cpus": os.cpu_count(), "load_average": os.getloadavg(),
+            "python": platform.python_version()}
 
 
 if __name__ == "__main__":

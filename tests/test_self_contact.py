@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 import sheetfold as sf
+from sheetfold import config
 from sheetfold.chain import Chain
+from sheetfold.forces import pair_list
 from sheetfold.forces import self_contact as sc
 from sheetfold.params import ParameterError
 
@@ -118,6 +120,104 @@ def test_spring_is_the_gradient_of_the_stored_energy():
             down[i, d] -= h
             grad = (sc.energy(k, up, n) - sc.energy(k, down, n)) / (2 * h)
             assert -grad == pytest.approx(f[i], abs=1e-5 * np.hypot(fx[i], fy[i]))
+
+
+def _within(pos: np.ndarray, n: int, radius: float) -> set[tuple[int, int]]:
+    """Brute force: every (particle p, segment j not holding it) of particles 0 .. n-1
+    closer than ``radius`` (numpy over all pairs, no broad phase)."""
+    a, e = pos[: n - 1], pos[1:n] - pos[: n - 1]
+    r = pos[:n, None, :] - a[None, :, :]
+    t = np.clip((r * e).sum(-1) / (e * e).sum(-1), 0.0, 1.0)
+    p, j = np.nonzero(((r - t[..., None] * e) ** 2).sum(-1) < radius**2)
+    return {(int(a), int(b)) for a, b in zip(p, j) if b != a and b != a - 1}
+
+
+def _listed(pairs: pair_list.PairList, n: int) -> set[tuple[int, int]]:
+    return {(p, int(j)) for p in range(n) for j in pairs.seg[pairs.start[p]: pairs.start[p + 1]]}
+
+
+@pytest.mark.parametrize("mu, lo", [(0.0, 0), (0.4, 0), (0.4, 25)])
+def test_listed_forces_are_the_all_pairs_search_bit_for_bit(mu, lo):
+    # The list holds the pairs within D + skin, p then j ascending; evaluated in that
+    # order, the pairs within D add their forces in the all-pairs search's order and the
+    # others add nothing (no floating-point operation at all), so forces and powers are
+    # equal bit for bit, not only to round-off: on the list as built, and on the list kept
+    # while every particle moved by less than half the skin (the contacts changed).
+    pos, vel, k = _random_contacts(3)
+    k = k._replace(mu=mu)
+    n = len(pos)
+
+    def evaluate(function, *args):
+        fx, fy = np.zeros(n), np.zeros(n)
+        powers = function(*args, vel, lo, n, fx, fy)
+        return np.concatenate([fx, fy, powers])
+
+    pairs = sc.update_list(k, pair_list.allocate(n), pos, n)
+    skin = pairs.reals[0]
+    assert skin == pair_list.SKIN * pair_list.longest(pos, n) > 0
+    assert _listed(pairs, n) == _within(pos, n, k.d + skin)
+    angle = np.random.default_rng(0).uniform(0.0, 2.0 * np.pi, n)
+    moved = pos + 0.35 * skin * np.column_stack([np.cos(angle), np.sin(angle)])
+    for at in (pos, moved):  # |u_i - U| <= 0.35 sqrt(2) skin < skin / 2: the list is kept
+        pairs = sc.update_list(k, pairs, at, n)
+        assert np.array_equal(pairs.ref[:n], pos)  # not rebuilt at ``at``
+        reference = evaluate(sc.all_pairs_forces, k, at)
+        assert np.count_nonzero(reference[:n]) > 10  # many contacts
+        assert np.array_equal(evaluate(sc.listed_forces, k, pairs, at), reference)
+        assert np.array_equal(evaluate(sc.forces, k, at), reference)
+    assert _within(moved, n, k.d) - _within(pos, n, k.d)  # the kept list had new contacts
+
+
+@pytest.mark.parametrize("method", ["reference", "fast"])
+def test_a_run_is_the_same_whether_the_list_is_kept_or_rebuilt_at_every_step(method,
+                                                                              monkeypatch):
+    # A layer bouncing on a held one (contacts made and broken).  With the default skin
+    # (a0 / 2 = 2 mm; the layer moves 0.1 mm) the list is built once per kernel call and
+    # kept; with no skin it is rebuilt at every evaluation and holds exactly the pairs
+    # within D then: the list-free evaluation.  The forces are equal bit for bit whatever
+    # the list (above), so the whole trajectory and ledger are too.
+    results = []
+    for skin in (pair_list.SKIN, 0.0):
+        monkeypatch.setattr(pair_list, "SKIN", skin)
+        chain, _ = _stack(2, 30, v0=0.05)
+        results.append(sf.integrate(chain, SHEET, sf.Numerics(method=method),
+                                    duration=2e-3, frames=4))
+    kept, rebuilt = results
+    assert kept.summary["stats"]["min_self_gap"] < D  # they touched
+    assert np.array_equal(kept.state.pos, rebuilt.state.pos)
+    assert np.array_equal(kept.state.vel, rebuilt.state.vel)
+    assert kept.summary["energy"] == rebuilt.summary["energy"]
+
+
+def test_the_rebuild_criterion_misses_no_pair_over_a_folding_run():
+    # The paper's dynamic case with self-contact, fed until its first layers lie on each
+    # other.  For frames a and b (b a few frames later), a list built at a and kept at b
+    # by the criterion (the particles 0 .. n_a - 1 moved by less than half the skin,
+    # counted from the displacements' middle) must hold every pair within D at b that
+    # brute force finds.  The frames' spacing (0.85 ms: the hanging sheet moves 0.8 mm,
+    # the skin is 2 mm) makes the list kept for some pairs of frames and rebuilt for others.
+    problem = config.load(EXAMPLES / "steady.toml", [
+        "sheet.self_contact=true", "numerics.sleeping=false", "run.until=length",
+        "run.fed_length_lc=12", "run.frames=600"])
+    frames = sf.simulate(problem).frames.positions
+    d = sc.distance(problem.sheet)
+    kept = touching = 0
+    nearest = 0.0  # the largest spread of a kept list over half its skin
+    for a in range(len(frames)):
+        n = len(frames[a])
+        if not _within(frames[a], n, 2.0 * d):
+            continue  # no layers near each other yet
+        for b in range(a + 1, min(a + 5, len(frames))):
+            pairs = pair_list.update(pair_list.allocate(n), frames[a], n, d)
+            at = frames[b][:n]
+            if pair_list.update(pairs, at, n, d).ref[:n].tolist() != frames[a].tolist():
+                continue  # rebuilt: nothing to check
+            contacts = _within(at, n, d)
+            assert contacts <= _listed(pairs, n)
+            kept += 1
+            touching += bool(contacts)
+            nearest = max(nearest, pair_list.spread(at, frames[a], n) / (0.5 * pairs.reals[0]))
+    assert touching >= 20 and nearest > 0.8  # the criterion was tested near its limit
 
 
 def test_friction_is_coulomb_while_sliding():

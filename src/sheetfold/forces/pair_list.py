@@ -38,8 +38,8 @@ MARGIN = 1e-6
 
 
 class PairList(NamedTuple):
-    ints: np.ndarray  #: [built (0/1), particles at the build, pairs listed]
-    reals: np.ndarray  #: [skin, radius R]
+    ints: np.ndarray  #: [built (0/1), particles at the build, pairs listed, builds so far]
+    reals: np.ndarray  #: [skin, radius R, the skin over the longest segment (SKIN)]
     ref: np.ndarray  #: (capacity, 2): the positions at the build (rows 0 .. n-1 written)
     start: np.ndarray  #: (capacity + 1,): p's segments are seg[start[p]:start[p+1]]
     seg: np.ndarray  #: (m,) the segments, ascending for each particle
@@ -47,7 +47,7 @@ class PairList(NamedTuple):
 
 def allocate(capacity: int) -> PairList:
     """An empty list (not built) for a state of ``capacity`` particles."""
-    return PairList(np.zeros(3, np.int64), np.zeros(2), np.empty((capacity, 2)),
+    return PairList(np.zeros(4, np.int64), np.array([0.0, 0.0, SKIN]), np.empty((capacity, 2)),
                     np.empty(capacity + 1, np.int64), np.empty(8 * capacity + 16, np.int64))
 
 
@@ -129,13 +129,25 @@ def build(pos, n, radius, start, seg):
                         row[m] = j
                         m += 1
                     j = nxt[j]
-        row[:m].sort()
+        _sort(row, m)
         for i in range(m):
             if count < seg.shape[0]:
                 seg[count] = row[i]
             count += 1
     start[n] = count
     return count
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sort(row, m):
+    """Insertion sort of row[:m] (a particle's few segments)."""
+    for a in range(1, m):
+        v = row[a]
+        b = a - 1
+        while b >= 0 and row[b] > v:
+            row[b + 1] = row[b]
+            b -= 1
+        row[b + 1] = v
 
 
 @njit(cache=True, error_model="numpy")
@@ -174,7 +186,7 @@ def update(pairs, pos, n, d):
     if ints[0] == 1 and ints[1] == n and \
             spread(pos, pairs.ref, n) <= 0.5 * reals[0] * (1.0 - MARGIN):
         return pairs
-    skin = SKIN * longest(pos, n)
+    skin = reals[2] * longest(pos, n)
     radius = d + skin
     count = build(pos, n, radius, pairs.start, pairs.seg)
     if count > pairs.seg.shape[0]:
@@ -184,6 +196,7 @@ def update(pairs, pos, n, d):
     ints[0] = 1
     ints[1] = n
     ints[2] = count
+    ints[3] += 1  # a diagnostic (bench/self_contact.py counts the builds)
     reals[0] = skin
     reals[1] = radius
     return pairs

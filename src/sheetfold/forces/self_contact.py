@@ -162,12 +162,29 @@ def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, apply):
     only the stored energy is summed.  Returns (stored energy, dashpot, friction power)."""
     out = np.zeros(3)  # stored, dashpot, friction
     d2max = k.d * k.d
+    d2far = d2max * (1.0 + FAR_MARGIN)
     for p in range(n):
         for i in range(start[p], start[p + 1]):
             j = seg[i]
-            if p >= lo or j + 1 >= lo:
+            if (p >= lo or j + 1 >= lo) and _box_distance2(pos, p, j) < d2far:
                 _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out)
     return out[0], out[1], out[2]
+
+
+#: :func:`_box_distance2` passes a pair :func:`_pair` might count with this margin over D^2
+#: (its round-off: ~1e-16 (L_max / D)^2, 1e-13 for the paper's sheet)
+FAR_MARGIN = 1e-6
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _box_distance2(pos, p, j):
+    """The squared distance of p to the bounding box of segment (j, j+1): a lower bound of
+    its distance to the segment, without a division (most listed pairs are beyond D)."""
+    ax, bx = pos[j, 0], pos[j + 1, 0]
+    ay, by = pos[j, 1], pos[j + 1, 1]
+    dx = max(min(ax, bx) - pos[p, 0], pos[p, 0] - max(ax, bx), 0.0)
+    dy = max(min(ay, by) - pos[p, 1], pos[p, 1] - max(ay, by), 0.0)
+    return dx * dx + dy * dy
 
 
 @njit(cache=True, error_model="numpy")
