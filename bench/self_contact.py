@@ -9,9 +9,10 @@ warm-up of both (no compile time in the timings), sleeping off in both (self-con
 switches it off), ``--repeats`` times each, off and on alternating (a drift of the shared
 machine's load hits both alike).  Reports per run the wall seconds (``time.perf_counter``)
 and CPU seconds (``time.process_time``: what a shared machine's load disturbs less), their
-medians over the repeats and the ratios of the medians on / off, the smallest gap between non-adjacent segments over
-the run in units of h, the crossings, the energy budget's residual over the energy put
-in, the touchdowns and the fold metrics.
+medians over the repeats and the ratios of the medians on / off, the smallest gap between
+non-adjacent segments over the run in units of h, the crossings, the energy budget's
+residual over the energy put in, the touchdowns and the fold metrics; and the run's dt
+against the bending kicks' and the contact kick's stability limits.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import statistics
 import time
 from pathlib import Path
 
-from sheetfold import config, simulate
+from sheetfold import config, simulate, timestep
 from sheetfold.analysis import runs
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "steady.toml"
@@ -75,7 +76,8 @@ def main(argv=None) -> int:
     out = {"command": f"python bench/self_contact.py --method {args.method} "
                       f"--fed-length-lc {args.fed_length_lc:g} --repeats {args.repeats}",
            "method": args.method, "fed_length_lc": args.fed_length_lc,
-           "repeats": args.repeats, "machine": machine()}
+           "repeats": args.repeats, "machine": machine(),
+           "time_step": time_step(problem(args.method, args.fed_length_lc, True))}
     for clock in ("wall", "cpu"):
         off, on = ([r[i][f"{clock}_seconds"] for r in repeats] for i in (0, 1))
         out[f"{clock}_seconds_off"], out[f"{clock}_seconds_on"] = off, on
@@ -86,6 +88,17 @@ def main(argv=None) -> int:
     if args.json:
         args.json.write_text(text + "\n")
     return 0
+
+
+def time_step(p) -> dict:
+    """The run's dt against the limits it is chosen from (docs/ground.md "Self-contact"):
+    the bending kicks' dt_b and self-contact's kick limit (``derived.dt_self_contact``)."""
+    d = p.derived
+    bending = timestep.BendingBound.bending_limit(d)
+    return {"dt": p.dt, "bending_limit": bending, "dt_self_contact": d.dt_self_contact,
+            "dt_over_dt_self_contact": p.dt / d.dt_self_contact,
+            "dt_self_contact_over_bending_limit": d.dt_self_contact / bending,
+            "largest_accepted": {name: rule.limit(d)[0] for name, rule in timestep.RULES.items()}}
 
 
 def machine() -> dict:

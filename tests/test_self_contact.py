@@ -327,6 +327,60 @@ def test_bad_self_contact_values_are_refused_with_status_2(tmp_path, capsys, set
     assert not out.exists()  # refused before any work
 
 
+def _dynamic(*settings: str):
+    return config.load(EXAMPLES / "dynamic.toml", ["sheet.self_contact=true", *settings])
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_the_fast_methods_step_stays_within_the_contact_kicks_stability_limit(zeta, mu):
+    # The fast methods' step rule is the bending kicks' (timestep.BendingBound); the
+    # penalty kick is stiffer (4 k = 16 K_b), so the rule takes its limit in.  The limit is
+    # semi-implicit Euler's on the normal mode: 4 k dt^2 + 8 c dt = 4 m at it (to
+    # round-off), and with friction 8 c_t dt <= 4 m too.  Every fast method's auto dt and
+    # largest accepted dt lie within it, at every damping ratio the keys accept.
+    from sheetfold import timestep
+
+    p = _dynamic(f"sheet.self_contact_damping_ratio={zeta}", f"sheet.self_friction={mu}")
+    d = p.derived
+    m = d.particle_mass
+    k = sc.stiffness(p.sheet.bending_stiffness, p.numerics.spacing)
+    c = 2.0 * zeta * math.sqrt(0.5 * k * m)
+    limit = d.dt_self_contact
+    normal = 4.0 * k * limit**2 + 8.0 * c * limit
+    tangential = 8.0 * math.sqrt(0.5 * k * m) * limit if mu > 0.0 else 0.0
+    # the binding one is at 4 m, the other within it
+    assert max(normal, tangential) == pytest.approx(4.0 * m, rel=1e-12)
+    for name, rule in timestep.RULES.items():
+        if name != "reference":
+            assert rule.auto(d) <= limit and rule.limit(d)[0] <= limit
+    # the paper's sheet at the default damping: the auto dt is the bending rule's, 0.48 of
+    # the kick's limit (its k was chosen for that): self-contact does not slow the run
+    if zeta == 0.5 and mu == 0.0:
+        bending = timestep.RULES["fast"].bending_fraction * timestep.BendingBound.bending_limit(d)
+        auto = timestep.RULES["fast"].auto(d)
+        assert auto == bending and 0.4 < auto / limit < 0.6
+
+
+def test_a_step_beyond_the_contact_kicks_limit_is_refused_naming_the_key():
+    # implicit-euler accepts dt up to a quarter of the bending limit, where the penalty's
+    # undamped mode alone is at its limit (4 k dt^2 = 4 m): with self-contact a dt between
+    # the kick's limit and that is refused, naming numerics.dt, the value and the bound;
+    # without self-contact the same dt is accepted.
+    from sheetfold import timestep
+
+    d = _dynamic().derived
+    dt = 0.5 * (d.dt_self_contact + timestep.RULES["implicit-euler"].limit(
+        config.load(EXAMPLES / "dynamic.toml").derived)[0])
+    settings = ["numerics.method=implicit-euler", f"numerics.dt={dt!r}"]
+    assert config.load(EXAMPLES / "dynamic.toml", settings).dt == dt
+    with pytest.raises(ParameterError) as refused:
+        _dynamic(*settings)
+    message = str(refused.value)
+    assert "numerics.dt" in message and "self-contact" in message
+    assert f"{d.dt_self_contact:.4g}" in message
+
+
 def test_self_contact_is_off_by_default_and_costs_nothing():
     # The default model has no pair module (the kernels hold no pair code) and its case id
     # keys are those of before: config.json leaves the self-contact keys out.

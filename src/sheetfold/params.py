@@ -361,6 +361,7 @@ class Derived:
     dt_bending: float  #: ... of the bending springs alone
     dt_contact: float  #: ... of the contact spring alone
     dt_viscous: float  #: ... of the dampers alone
+    dt_self_contact: float  #: ... of self-contact's explicit kick (inf without it)
     dt_stable: float  #: limit of all terms together
     dt_limiting_term: str  #: which term sets dt_stable
     max_spacing: float  #: largest a0 allowed by the 30-degree rule
@@ -420,6 +421,7 @@ def derive(sheet: Sheet, feed: Feed, numerics: Numerics, ground: bool = True,
         dt_bending=terms["bending"],
         dt_contact=terms["contact"],
         dt_viscous=terms["viscous"],
+        dt_self_contact=self_contact.kick_dt_limit(model.constants(self_contact), m),
         dt_stable=dt_stable,
         dt_limiting_term=limiting,
         max_spacing=MAX_BENDING_ANGLE / CURVATURE_LC * l_c,

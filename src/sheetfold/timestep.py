@@ -6,6 +6,9 @@ the runs and the studies (and free of the kernels, so that the parameters can us
 * the implicit methods: the stiff terms are implicit, so dt is bounded by the explicit
   bending kicks (a fraction of their stability limit) and by the feed (FEED_STEPS steps per
   inserted particle); the largest dt accepted is MAX_FRACTION of the bending limit.
+  Self-contact's penalty is an explicit kick too, stiffer than bending (its k is chosen
+  for the bending limit's fractions, forces/self_contact.py); its own stability limit
+  (``Derived.dt_self_contact``) caps both the auto dt and the largest accepted.
 """
 
 from __future__ import annotations
@@ -63,20 +66,24 @@ class BendingBound:
 
     def auto(self, d) -> float:
         return min(self.bending_fraction * self.bending_limit(d),
-                   self.feed_limit(d) / self.feed_steps)
+                   self.feed_limit(d) / self.feed_steps, d.dt_self_contact)
 
     def limit(self, d) -> tuple[float, str]:
-        bend = self.max_fraction * self.bending_limit(d)
-        feed = self.feed_limit(d)
-        if bend <= feed:
-            return bend, (f"{self.max_fraction:g} x the stability limit of {self.name}'s explicit "
-                          "bending kicks (transverse zig-zag mode), the margin its implicit "
-                          "stage needs at the ground (measured, docs/methods.md)")
-        return feed, "the feed inserts at most one particle per step: V0 dt <= a0"
+        bounds = [
+            (self.max_fraction * self.bending_limit(d),
+             f"{self.max_fraction:g} x the stability limit of {self.name}'s explicit "
+             "bending kicks (transverse zig-zag mode), the margin its implicit "
+             "stage needs at the ground (measured, docs/methods.md)"),
+            (self.feed_limit(d), "the feed inserts at most one particle per step: V0 dt <= a0"),
+            (d.dt_self_contact, "the stability limit of self-contact's explicit penalty kick "
+             "(4 k dt^2 + 8 c dt <= 4 m; lower sheet.self_contact_damping_ratio to raise it)"),
+        ]
+        return min(bounds, key=lambda bound: bound[0])
 
     def describe(self) -> str:
-        return (f"the smaller of 1/{round(1 / self.bending_fraction)} of the explicit bending "
-                f"kicks' stability limit and a0 / ({self.feed_steps} V0)")
+        return (f"the smallest of 1/{round(1 / self.bending_fraction)} of the explicit bending "
+                f"kicks' stability limit, a0 / ({self.feed_steps} V0) and, with self-contact, "
+                "its kick's stability limit")
 
 
 #: ``[numerics] method`` -> its rule.  "fast" names the fastest method that meets the

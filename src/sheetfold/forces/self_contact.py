@@ -132,8 +132,26 @@ def stiffness(bending_stiffness: float, spacing: float) -> float:
 
 
 def modes(k: Constants, setup) -> list[tuple[str, str, float, float]]:
-    # Gershgorin bound of a particle in a stack (module docstring)
+    # Gershgorin bound of a particle in a stack (module docstring); the reference method's
+    # dt is a fraction of the stiffest mode's limit, so it takes this in (conservatively:
+    # the tangential regulariser added to the normal dashpot)
     return [("across", "anywhere", 4.0 * k.k, 4.0 * (k.c + k.c_t))]
+
+
+def kick_dt_limit(k: Constants | None, mass: float) -> float:
+    """The largest dt at which the explicit contact kick is stable (inf without
+    self-contact): semi-implicit Euler on the normal mode (4 k, 4 c) and, with friction,
+    on the tangential one (0, 4 c_t), which act along orthogonal directions.  The fast
+    methods' step rule (``timestep.BendingBound``) does not see the pair modes; it takes
+    this bound from ``Derived.dt_self_contact`` (docs/ground.md "Self-contact")."""
+    from ..model import stability_limit
+
+    if k is None:
+        return math.inf
+    limit = stability_limit(mass, 4.0 * k.k, 4.0 * k.c)
+    if k.mu > 0.0:  # without friction c_t acts on nothing (|f_t| <= mu f_n = 0)
+        limit = min(limit, stability_limit(mass, 0.0, 4.0 * k.c_t))
+    return limit
 
 
 @njit(cache=True, error_model="numpy", inline="always")
