@@ -76,7 +76,8 @@ class BendingBound:
              "stage needs at the ground (measured, docs/methods.md)"),
             (self.feed_limit(d), "the feed inserts at most one particle per step: V0 dt <= a0"),
             (d.dt_self_contact, "the stability limit of self-contact's explicit penalty kick "
-             "(4 k dt^2 + 8 c dt <= 4 m; lower sheet.self_contact_damping_ratio to raise it)"),
+             "(4 k dt^2 + 8 c dt <= 4 m, with friction 8 c_t dt <= 4 m: "
+             "forces/self_contact.py kick_dt_limit)"),
         ]
         return min(bounds, key=lambda bound: bound[0])
 

@@ -144,7 +144,7 @@ def kick_dt_limit(k: Constants | None, mass: float) -> float:
     on the tangential one (0, 4 c_t), which act along orthogonal directions.  The fast
     methods' step rule (``timestep.BendingBound``) does not see the pair modes; it takes
     this bound from ``Derived.dt_self_contact`` (docs/ground.md "Self-contact")."""
-    from ..model import stability_limit
+    from ..model import stability_limit  # here: the model imports this module
 
     if k is None:
         return math.inf
