@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 import sheetfold as sf
+from sheetfold import config
 from sheetfold.chain import Chain
+from sheetfold.forces import pair_list
 from sheetfold.forces import self_contact as sc
 from sheetfold.params import ParameterError
 
@@ -118,6 +120,104 @@ def test_spring_is_the_gradient_of_the_stored_energy():
             down[i, d] -= h
             grad = (sc.energy(k, up, n) - sc.energy(k, down, n)) / (2 * h)
             assert -grad == pytest.approx(f[i], abs=1e-5 * np.hypot(fx[i], fy[i]))
+
+
+def _within(pos: np.ndarray, n: int, radius: float) -> set[tuple[int, int]]:
+    """Brute force: every (particle p, segment j not holding it) of particles 0 .. n-1
+    closer than ``radius`` (numpy over all pairs, no broad phase)."""
+    a, e = pos[: n - 1], pos[1:n] - pos[: n - 1]
+    r = pos[:n, None, :] - a[None, :, :]
+    t = np.clip((r * e).sum(-1) / (e * e).sum(-1), 0.0, 1.0)
+    p, j = np.nonzero(((r - t[..., None] * e) ** 2).sum(-1) < radius**2)
+    return {(int(a), int(b)) for a, b in zip(p, j) if b != a and b != a - 1}
+
+
+def _listed(pairs: pair_list.PairList, n: int) -> set[tuple[int, int]]:
+    return {(p, int(j)) for p in range(n) for j in pairs.seg[pairs.start[p]: pairs.start[p + 1]]}
+
+
+@pytest.mark.parametrize("mu, lo", [(0.0, 0), (0.4, 0), (0.4, 25)])
+def test_listed_forces_are_the_all_pairs_search_bit_for_bit(mu, lo):
+    # The list holds the pairs within D + skin, p then j ascending; evaluated in that
+    # order, the pairs within D add their forces in the all-pairs search's order and the
+    # others add nothing (no floating-point operation at all), so forces and powers are
+    # equal bit for bit, not only to round-off: on the list as built, and on the list kept
+    # while every particle moved by less than half the skin (the contacts changed).
+    pos, vel, k = _random_contacts(3)
+    k = k._replace(mu=mu)
+    n = len(pos)
+
+    def evaluate(function, *args):
+        fx, fy = np.zeros(n), np.zeros(n)
+        powers = function(*args, vel, lo, n, fx, fy)
+        return np.concatenate([fx, fy, powers])
+
+    pairs = sc.update_list(k, pair_list.allocate(n), pos, n)
+    skin = pairs.reals[0]
+    assert skin == pair_list.SKIN * pair_list.longest(pos, n) > 0
+    assert _listed(pairs, n) == _within(pos, n, k.d + skin)
+    angle = np.random.default_rng(0).uniform(0.0, 2.0 * np.pi, n)
+    moved = pos + 0.35 * skin * np.column_stack([np.cos(angle), np.sin(angle)])
+    for at in (pos, moved):  # |u_i - U| <= 0.35 sqrt(2) skin < skin / 2: the list is kept
+        pairs = sc.update_list(k, pairs, at, n)
+        assert np.array_equal(pairs.ref[:n], pos)  # not rebuilt at ``at``
+        reference = evaluate(sc.all_pairs_forces, k, at)
+        assert np.count_nonzero(reference[:n]) > 10  # many contacts
+        assert np.array_equal(evaluate(sc.listed_forces, k, pairs, at), reference)
+        assert np.array_equal(evaluate(sc.forces, k, at), reference)
+    assert _within(moved, n, k.d) - _within(pos, n, k.d)  # the kept list had new contacts
+
+
+@pytest.mark.parametrize("method", ["reference", "fast"])
+def test_a_run_is_the_same_whether_the_list_is_kept_or_rebuilt_at_every_step(method,
+                                                                              monkeypatch):
+    # A layer bouncing on a held one (contacts made and broken).  With the default skin
+    # (a0 / 2 = 2 mm; the layer moves 0.1 mm) the list is built once per kernel call and
+    # kept; with no skin it is rebuilt at every evaluation and holds exactly the pairs
+    # within D then: the list-free evaluation.  The forces are equal bit for bit whatever
+    # the list (above), so the whole trajectory and ledger are too.
+    results = []
+    for skin in (pair_list.SKIN, 0.0):
+        monkeypatch.setattr(pair_list, "SKIN", skin)
+        chain, _ = _stack(2, 30, v0=0.05)
+        results.append(sf.integrate(chain, SHEET, sf.Numerics(method=method),
+                                    duration=2e-3, frames=4))
+    kept, rebuilt = results
+    assert kept.summary["stats"]["min_self_gap"] < D  # they touched
+    assert np.array_equal(kept.state.pos, rebuilt.state.pos)
+    assert np.array_equal(kept.state.vel, rebuilt.state.vel)
+    assert kept.summary["energy"] == rebuilt.summary["energy"]
+
+
+def test_the_rebuild_criterion_misses_no_pair_over_a_folding_run():
+    # The paper's dynamic case with self-contact, fed until its first layers lie on each
+    # other.  For frames a and b (b a few frames later), a list built at a and kept at b
+    # by the criterion (the particles 0 .. n_a - 1 moved by less than half the skin,
+    # counted from the displacements' middle) must hold every pair within D at b that
+    # brute force finds.  The frames' spacing (0.85 ms: the hanging sheet moves 0.8 mm,
+    # the skin is 2 mm) makes the list kept for some pairs of frames and rebuilt for others.
+    problem = config.load(EXAMPLES / "steady.toml", [
+        "sheet.self_contact=true", "numerics.sleeping=false", "run.until=length",
+        "run.fed_length_lc=12", "run.frames=600"])
+    frames = sf.simulate(problem).frames.positions
+    d = sc.distance(problem.sheet)
+    kept = touching = 0
+    nearest = 0.0  # the largest spread of a kept list over half its skin
+    for a in range(len(frames)):
+        n = len(frames[a])
+        if not _within(frames[a], n, 2.0 * d):
+            continue  # no layers near each other yet
+        for b in range(a + 1, min(a + 5, len(frames))):
+            pairs = pair_list.update(pair_list.allocate(n), frames[a], n, d)
+            at = frames[b][:n]
+            if pair_list.update(pairs, at, n, d).ref[:n].tolist() != frames[a].tolist():
+                continue  # rebuilt: nothing to check
+            contacts = _within(at, n, d)
+            assert contacts <= _listed(pairs, n)
+            kept += 1
+            touching += bool(contacts)
+            nearest = max(nearest, pair_list.spread(at, frames[a], n) / (0.5 * pairs.reals[0]))
+    assert touching >= 20 and nearest > 0.8  # the criterion was tested near its limit
 
 
 def test_friction_is_coulomb_while_sliding():
@@ -225,6 +325,60 @@ def test_bad_self_contact_values_are_refused_with_status_2(tmp_path, capsys, set
     message = capsys.readouterr().err
     assert all(part in message for part in (key, setting.split("=")[1], valid))
     assert not out.exists()  # refused before any work
+
+
+def _dynamic(*settings: str):
+    return config.load(EXAMPLES / "dynamic.toml", ["sheet.self_contact=true", *settings])
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_the_fast_methods_step_stays_within_the_contact_kicks_stability_limit(zeta, mu):
+    # The fast methods' step rule is the bending kicks' (timestep.BendingBound); the
+    # penalty kick is stiffer (4 k = 16 K_b), so the rule takes its limit in.  The limit is
+    # semi-implicit Euler's on the normal mode: 4 k dt^2 + 8 c dt = 4 m at it (to
+    # round-off), and with friction 8 c_t dt <= 4 m too.  Every fast method's auto dt and
+    # largest accepted dt lie within it, at every damping ratio the keys accept.
+    from sheetfold import timestep
+
+    p = _dynamic(f"sheet.self_contact_damping_ratio={zeta}", f"sheet.self_friction={mu}")
+    d = p.derived
+    m = d.particle_mass
+    k = sc.stiffness(p.sheet.bending_stiffness, p.numerics.spacing)
+    c = 2.0 * zeta * math.sqrt(0.5 * k * m)
+    limit = d.dt_self_contact
+    normal = 4.0 * k * limit**2 + 8.0 * c * limit
+    tangential = 8.0 * math.sqrt(0.5 * k * m) * limit if mu > 0.0 else 0.0
+    # the binding one is at 4 m, the other within it
+    assert max(normal, tangential) == pytest.approx(4.0 * m, rel=1e-12)
+    for name, rule in timestep.RULES.items():
+        if name != "reference":
+            assert rule.auto(d) <= limit and rule.limit(d)[0] <= limit
+    # the paper's sheet at the default damping: the auto dt is the bending rule's, 0.48 of
+    # the kick's limit (its k was chosen for that): self-contact does not slow the run
+    if zeta == 0.5 and mu == 0.0:
+        bending = timestep.RULES["fast"].bending_fraction * timestep.BendingBound.bending_limit(d)
+        auto = timestep.RULES["fast"].auto(d)
+        assert auto == bending and 0.4 < auto / limit < 0.6
+
+
+def test_a_step_beyond_the_contact_kicks_limit_is_refused_naming_the_key():
+    # implicit-euler accepts dt up to a quarter of the bending limit, where the penalty's
+    # undamped mode alone is at its limit (4 k dt^2 = 4 m): with self-contact a dt between
+    # the kick's limit and that is refused, naming numerics.dt, the value and the bound;
+    # without self-contact the same dt is accepted.
+    from sheetfold import timestep
+
+    d = _dynamic().derived
+    dt = 0.5 * (d.dt_self_contact + timestep.RULES["implicit-euler"].limit(
+        config.load(EXAMPLES / "dynamic.toml").derived)[0])
+    settings = ["numerics.method=implicit-euler", f"numerics.dt={dt!r}"]
+    assert config.load(EXAMPLES / "dynamic.toml", settings).dt == dt
+    with pytest.raises(ParameterError) as refused:
+        _dynamic(*settings)
+    message = str(refused.value)
+    assert "numerics.dt" in message and "self-contact" in message
+    assert f"{d.dt_self_contact:.4g}" in message
 
 
 def test_self_contact_is_off_by_default_and_costs_nothing():
