@@ -351,8 +351,9 @@ def test_the_fast_methods_step_stays_within_the_contact_kicks_stability_limit(ze
     tangential = 8.0 * math.sqrt(0.5 * k * m) * limit if mu > 0.0 else 0.0
     # the binding one is at 4 m, the other within it
     assert max(normal, tangential) == pytest.approx(4.0 * m, rel=1e-12)
-    for name, rule in timestep.RULES.items():
-        if name != "reference":
+    for rule in timestep.RULES.values():
+        if isinstance(rule, timestep.BendingBound):  # the fast methods (not the reference's
+            # own rule, nor the quasistatic path's, which takes no time steps)
             assert rule.auto(d) <= limit and rule.limit(d)[0] <= limit
     # the paper's sheet at the default damping: the auto dt is the bending rule's, 0.48 of
     # the kick's limit (its k was chosen for that): self-contact does not slow the run
