@@ -3,16 +3,21 @@ line's crossings at 2 l_vg above the ground, validation/viscous_limit.py), besid
 analysis's: a check of the small viscous folds of examples/sweeps/deborah.toml, whose
 l_f the fold analysis (thresholds in l_c, set for the elastic folds) measures.
 
-    python scripts/deborah_crossings.py RUN_FOLDER [RUN_FOLDER ...]
+    python scripts/deborah_crossings.py [--probe-lc H ...] RUN_FOLDER [RUN_FOLDER ...]
 
 A run folder is a case folder of a sweep (runs/sweeps/deborah/cases/<id>) or of
-`sheetfold run` (Maxwell or Zener: l_vg needs the relaxation time).
+`sheetfold run` (Maxwell or Zener: l_vg needs the relaxation time).  With ``--probe-lc``
+(repeatable) the crossings are taken at those heights in l_c instead of 2 l_vg.  Each row
+also gives the swing's amplitude at the probe (the largest |x| over the second half of the
+frames) and the range of the folds' centre lines (``x_centre`` of the fold analysis, the
+start-up fold left out), both in l_c: where the pile's centre wanders from the feed line by
+as much as the sheet swings, crossings of the feed line are missed or doubled.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 import h5py
@@ -21,27 +26,50 @@ import numpy as np
 from sheetfold.validation.viscous_limit import PROBE_HEIGHT, fold_length, hanging_x
 
 
-def crossing_fold_length(folder: Path) -> tuple[float, int, float, int]:
-    """(l_f / l_c from the crossings, the folds they measure, the analysis's l_f / l_c,
-    the frames)."""
+def _run(folder: Path) -> dict:
+    """What the measurement needs from a run folder (SI, with l_c and l_vg)."""
     config = json.loads((folder / "config.json").read_text())
     summary = json.loads((folder / "summary.json").read_text())
     l_c = summary["derived"]["gravitobending_length"]
     speed = config["feed"]["speed"]
-    l_vg = (l_c**3 * config["sheet"]["relaxation_time"] * speed) ** 0.25
     with h5py.File(folder / "trajectory.h5", "r") as f:
         times, n, pos = f["time"][:], f["n"][:], f["positions"][:]
-    x = np.array([hanging_x(pos[i], int(n[i]), PROBE_HEIGHT * l_vg) for i in range(len(times))])
-    l_f, folds = fold_length(times, x, speed)
-    return l_f / l_c, folds, summary["steady"]["fold_length_lc"], len(times)
+    centres = [fo["x_centre"] for fo in summary["folds"]["list"][1:]]
+    return {"l_c": l_c, "speed": speed, "times": times, "n": n, "pos": pos,
+            "l_vg": (l_c**3 * config["sheet"]["relaxation_time"] * speed) ** 0.25,
+            "analysis": summary["steady"]["fold_length_lc"], "centres": np.array(centres) / l_c}
 
 
-def main(folders: list[str]) -> None:
-    print("folder | frames | l_f/l_c crossings | folds measured | l_f/l_c analysis")
-    for name in folders:
-        lf, folds, analysis, frames = crossing_fold_length(Path(name))
-        print(f"{name} | {frames} | {lf:.3f} | {folds} | {analysis:.3f}")
+def crossing_fold_length(run: dict, probe: float) -> dict:
+    """The crossings' l_f / l_c at ``probe`` [m] above the ground, the folds they measure,
+    and the swing's amplitude there / l_c."""
+    pos, n = run["pos"], run["n"]
+    x = np.array([hanging_x(pos[i], int(n[i]), probe) for i in range(len(run["times"]))])
+    l_f, folds = fold_length(run["times"], x, run["speed"])
+    half = x[len(x) // 2:]
+    amplitude = float(np.nanmax(np.abs(half))) if np.isfinite(half).any() else float("nan")
+    return {"l_f": l_f / run["l_c"], "folds": folds, "amplitude": amplitude / run["l_c"]}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("folders", nargs="+")
+    ap.add_argument("--probe-lc", type=float, action="append", default=None,
+                    help="probe height / l_c (repeatable; default 2 l_vg)")
+    args = ap.parse_args(argv)
+    print("folder | frames | probe/l_c | l_f/l_c crossings | folds measured | "
+          "swing amplitude/l_c | fold centres x/l_c | l_f/l_c analysis")
+    for name in args.folders:
+        run = _run(Path(name))
+        probes = ([h * run["l_c"] for h in args.probe_lc] if args.probe_lc
+                  else [PROBE_HEIGHT * run["l_vg"]])
+        c = run["centres"]
+        centres = f"{c.min():+.2f} to {c.max():+.2f}" if len(c) else "-"
+        for probe in probes:
+            m = crossing_fold_length(run, probe)
+            print(f"{name} | {len(run['times'])} | {probe / run['l_c']:.2f} | {m['l_f']:.3f} | "
+                  f"{m['folds']} | {m['amplitude']:.3f} | {centres} | {run['analysis']:.3f}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()
