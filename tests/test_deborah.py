@@ -136,12 +136,17 @@ def test_the_deborah_sweep_is_what_the_docs_say():
         assert (sheet["youngs_modulus"], sheet["thickness"], sheet["density"]) == (
             300e6, 100e-6, 400.0)
         assert numerics["method"] == "fast" and not numerics["sleeping"]
-        assert run["until"] == "steady"
+        # 5 agreeing folds where the folds are small and irregular (De <~ 1), 3 for the
+        # elastic ones (1-4 % fold to fold)
+        assert (run["until"], run["steady_folds"]) == (
+            "steady", 5 if sheet["relaxation_time"] <= 0.2 else 3)
         assert t.resolved["height_lc"] == pytest.approx(9.0)
-        # the finer spacing where the folds are small (the two shortest tau; the resolved
-        # a0 is the requested one rounded to a whole number of particles on the sheet)
+        # the spacing paired with tau, finer where the folds are small, so that the largest
+        # bending angle keeps to the 30-degree rule (the resolved a0 is the requested one
+        # rounded to a whole number of particles on the sheet)
         assert t.resolved["spacing_lc"] == pytest.approx(
-            {0.002: 0.05, 0.0063: 0.08}.get(sheet["relaxation_time"], 0.1), rel=0.01)
+            {0.002: 0.028, 0.0063: 0.032, 0.02: 0.038, 0.063: 0.055}.get(
+                sheet["relaxation_time"], 0.08), rel=0.01)
 
 
 def test_the_committed_deborah_results_span_the_two_limits():
@@ -161,3 +166,19 @@ def test_the_committed_deborah_results_span_the_two_limits():
         # the relaxed sheet's fold is shorter than the elastic one's
         by_tau = cut.sort_values("relaxation_time")
         assert by_tau.fold_length_lc.iloc[0] < 0.25 * by_tau.fold_length_lc.iloc[-1]
+
+
+def test_every_committed_deborah_case_is_resolved_and_steady():
+    # docs/rheology/deborah/cases.csv: every case keeps the paper's 30-degree rule (the
+    # largest bending angle between neighbouring elements over the whole run) and its
+    # steady values are means over the sweep file's number of agreeing folds for that case
+    pd = pytest.importorskip("pandas")
+    d = pd.read_csv(ROOT / "docs" / "rheology" / "deborah" / "cases.csv")
+    s = sp.load(DEBORAH)
+    folds = {(p.coords["froude"], p.coords["relaxation_time"]):
+             s.run_dict(p.assign)["run"]["steady_folds"] for p in s.points()}
+    k = [folds[(f, tau)] for f, tau in zip(d.froude, d.relaxation_time)]
+    too_bent = d.max_bending_angle_deg > 30.0
+    assert not too_bent.any(), d.loc[too_bent, ["froude", "relaxation_time",
+                                                "max_bending_angle_deg"]]
+    assert d.reached.all() and (d.k == k).all() and (d.n_folds >= d.k).all()
