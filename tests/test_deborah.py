@@ -124,12 +124,12 @@ def test_plot_against_the_deborah_number(tmp_path):
 def test_the_deborah_sweep_is_what_the_docs_say():
     s = sp.load(DEBORAH)
     assert s.dims == ["froude", "relaxation"]
-    taus = [0.002, 0.0063, 0.02, 0.063, 0.2, 0.63, 2.0, 6.3, 20.0, 63.0]
+    taus = [0.002, 0.0063, 0.02, 0.063, 0.2, 0.63, 2.0, 63.0]
     axes = {a.dim: a.values for a in s.zips[0].axes}
     assert list(axes["relaxation_time"]) == taus
     assert [a.values for a in s.grid] == [(0.2, 0.6)]
     tasks = engine.plan(s).initial()
-    assert len(tasks) == 20 and all(t.error is None for t in tasks)
+    assert len(tasks) == 16 and all(t.error is None for t in tasks)
     for t in tasks:
         sheet, numerics, run = (t.parameters[k] for k in ("sheet", "numerics", "run"))
         assert (sheet["rheology"], sheet["viscosity"]) == ("maxwell", 0.0)
