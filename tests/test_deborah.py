@@ -145,7 +145,7 @@ def test_the_deborah_sweep_is_what_the_docs_say():
         # bending angle keeps to the 30-degree rule (the resolved a0 is the requested one
         # rounded to a whole number of particles on the sheet)
         assert t.resolved["spacing_lc"] == pytest.approx(
-            {0.002: 0.028, 0.0063: 0.032, 0.02: 0.038, 0.063: 0.055}.get(
+            {0.002: 0.028, 0.0063: 0.032, 0.02: 0.038, 0.063: 0.055, 0.2: 0.07}.get(
                 sheet["relaxation_time"], 0.08), rel=0.01)
 
 
