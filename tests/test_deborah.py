@@ -171,7 +171,9 @@ def test_the_committed_deborah_results_span_the_two_limits():
 def test_every_committed_deborah_case_is_resolved_and_steady():
     # docs/rheology/deborah/cases.csv: every case keeps the paper's 30-degree rule (the
     # largest bending angle between neighbouring elements over the whole run) and its
-    # steady values are means over the sweep file's number of agreeing folds for that case
+    # steady values are means over at least the sweep file's number of agreeing folds for
+    # that case (`n_folds`; the column `k` is the summary's own 3-fold criterion, which the
+    # run's stop at `run.steady_folds` does not set)
     pd = pytest.importorskip("pandas")
     d = pd.read_csv(ROOT / "docs" / "rheology" / "deborah" / "cases.csv")
     s = sp.load(DEBORAH)
@@ -181,4 +183,4 @@ def test_every_committed_deborah_case_is_resolved_and_steady():
     too_bent = d.max_bending_angle_deg > 30.0
     assert not too_bent.any(), d.loc[too_bent, ["froude", "relaxation_time",
                                                 "max_bending_angle_deg"]]
-    assert d.reached.all() and (d.k == k).all() and (d.n_folds >= d.k).all()
+    assert d.reached.all() and (d.n_folds >= k).all()
