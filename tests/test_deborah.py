@@ -136,10 +136,7 @@ def test_the_deborah_sweep_is_what_the_docs_say():
         assert (sheet["youngs_modulus"], sheet["thickness"], sheet["density"]) == (
             300e6, 100e-6, 400.0)
         assert numerics["method"] == "fast" and not numerics["sleeping"]
-        # 5 agreeing folds where the folds are small and irregular (De <~ 1), 3 for the
-        # elastic ones (1-4 % fold to fold)
-        assert (run["until"], run["steady_folds"]) == (
-            "steady", 5 if sheet["relaxation_time"] <= 0.2 else 3)
+        assert (run["until"], run["steady_folds"]) == ("steady", 5)
         assert t.resolved["height_lc"] == pytest.approx(9.0)
         # the spacing paired with tau, finer where the folds are small, so that the largest
         # bending angle keeps to the 30-degree rule (the resolved a0 is the requested one
