@@ -8,7 +8,8 @@ l_f, w_f, h_f (in l_c) three ways:
   folds first agreed (the mean over those 3).  The run is deterministic and the frames fall
   at the same fed lengths (0.2 l_c apart in both designs), so this is what that criterion
   gives at the finer spacing;
-* ``fine k=5``: this sweep's table (mean over its 5 or more agreeing folds).
+* ``fine k=5``: this sweep's table (the run stopped when 5 folds agreed; the summary
+  averages from the first 3 agreeing folds to the end, 5 folds or more).
 
 fine k=3 against coarse k=3 is the change under the refinement alone; fine k=5 against
 fine k=3 the change from the stricter criterion alone.
