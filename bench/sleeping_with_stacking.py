@@ -1,5 +1,5 @@
 """Sleeping with self-contact against round-off: the belt case of tests/test_belt.py (the
-dynamic case, a0 = l_c / 8, belt at V0 / 2, 40 l_c, 400 frames) with ``[sheet]
+dynamic case, a0 = l_c / 8, 40 l_c, 400 frames) with the belt at V0 / 4 with ``[sheet]
 self_contact``, run with sleeping off, on, and off again from a start tilted by 1e-9 of
 itself (the case's round-off noise: it is chaotic).  The numbers behind
 tests/test_sleeping.py's stacked-belt test (docs/ground.md, "Sleeping").
@@ -36,7 +36,7 @@ METRICS = ("fold_length_lc", "fold_width_lc", "fold_height_lc")
 
 
 def run(sleeping: bool, tilt: float = 1.0) -> dict[str, Any]:
-    p = fed_problem(ground=Ground(belt_ratio=0.5), sleeping=sleeping)
+    p = fed_problem(ground=Ground(belt_ratio=0.25), sleeping=sleeping)
     o = p.numerics.options
     p = dataclasses.replace(
         p, sheet=dataclasses.replace(p.sheet, self_contact=True),

@@ -229,9 +229,9 @@ def test_a_frozen_segment_is_still_an_obstacle_of_the_pair_contact():
 
 
 def _stacking_on_the_belt(sleeping: bool) -> tuple[object, list[int]]:
-    """test_belt.py's fed case (the dynamic case, a0 = l_c / 8, the belt at half the feed
-    speed, 40 l_c) with self-contact and 400 frames: folds land on the ground and on the
-    sheet laid before; the belt carries laid sheet away, where it lies alone and can
+    """test_belt.py's fed case (the dynamic case, a0 = l_c / 8, 40 l_c) with the belt at a
+    quarter of the feed speed, self-contact and 400 frames: folds land on the ground and on
+    the sheet laid before; the belt carries laid sheet away, where it lies alone and can
     sleep.  Returns the run and the sleep boundary at each frame."""
     import dataclasses
 
@@ -239,7 +239,7 @@ def _stacking_on_the_belt(sleeping: bool) -> tuple[object, list[int]]:
     from sheetfold.forces.contact import Ground
     from test_belt import fed_problem
 
-    p = fed_problem(ground=Ground(belt_ratio=0.5), sleeping=sleeping)
+    p = fed_problem(ground=Ground(belt_ratio=0.25), sleeping=sleeping)
     p = dataclasses.replace(p, sheet=dataclasses.replace(p.sheet, self_contact=True),
                             run=dataclasses.replace(p.run, frames=400))
     boundary: list[int] = []
@@ -250,19 +250,19 @@ def _stacking_on_the_belt(sleeping: bool) -> tuple[object, list[int]]:
 
 def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     """Self-contact on the belt, sleeping off and on: sleeping freezes some of the sheet
-    (measured: up to 37 of 393 particles, on 268 of 399 frames; little, since a layer that
+    (measured: up to 14 of 393 particles, on 258 of 399 frames; little, since a layer that
     lies on another is not stuck and keeps the one under it awake), and the folds are
     those of the run without it.  The same touchdowns on the same surfaces (ground /
     pile), within a frame (measured: at the same frames); l_f to the particle; w_f and
-    h_f within 0.01 l_c (a0 / 12: measured 1.2e-4 on w_f, 1.9e-3 on h_f of the small start-up fold, 1e-4 on the others;
-    the same run started at a tilt larger by 1e-9 differs by 2e-2 l_c in w_f, so the
+    h_f within 0.01 l_c (a0 / 12: measured 5.6e-5 on w_f, 4.8e-5 on h_f; the same run
+    started at a tilt larger by 1e-9 differs by 0.17 l_c in w_f, so the
     tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
     The budget closes as without sleeping (what sleeping stopped is booked: residual
-    3.30e-3 of the input on, 3.34e-3 off, the fast method's self-contact dashpot error,
+    5.17e-3 of the input on and off, the fast method's self-contact dashpot error,
     docs/ground.md); self-contact holds in both (gaps > 0.5 h, no crossings).  The
     measurements: bench/sleeping_with_stacking.py."""
     (off, b_off), (on, b_on) = _stacking_on_the_belt(False), _stacking_on_the_belt(True)
-    assert max(b_off) == 0 and max(b_on) >= 20 and sum(b > 0 for b in b_on) > len(b_on) / 2
+    assert max(b_off) == 0 and max(b_on) >= 10 and sum(b > 0 for b in b_on) > len(b_on) / 2
     p_off, p_on = off.summary["folds"]["pile"], on.summary["folds"]["pile"]
     assert p_on["touchdown_on"] == p_off["touchdown_on"] and "pile" in p_on["touchdown_on"]
     # found on frames: a touchdown that round-off moves across a frame's time moves by one
