@@ -13,6 +13,17 @@ from .common import DEFAULT_OUT, rel
 from .registry import ORDER
 
 
+def _study(folder: Path | str, name: str) -> Any:
+    """A study's JSON from ``folder``, or None where it has not been run."""
+    path = Path(folder) / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _num(v, fmt: str) -> str:
+    """A table cell: the number in ``fmt``, or "-" for none."""
+    return "-" if v is None else format(v, fmt)
+
+
 def comparison_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The markdown table of every ``folder/*.json`` comparison (REPRODUCTION.md)."""
     lines = ["| study | quantity | paper | ours | difference | target | result | note |",
@@ -126,10 +137,9 @@ def _duration(seconds: float) -> str:
 
 def quasistatic_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The quasistatic study: w_f, h_f slopes by definition, and every variant's first fold."""
-    path = Path(folder) / "quasistatic.json"
-    if not path.exists():
+    doc = _study(folder, "quasistatic")
+    if doc is None:
         return ""
-    doc = json.loads(path.read_text())
     pp, fi = doc["paper"], doc["fits"]
     lines = ["| quantity (slope against l_c) | curve 6 | curve 5 | curve 6 vs paper | "
              "curve 6 vs MK |", "|---|---|---|---|---|"]
@@ -174,13 +184,9 @@ def _snap_cell(j: dict[str, Any] | None) -> str:
 def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The quasistatic-limit study: every path's first fold, the limit a0 -> 0, and the
     dynamic runs it is compared with."""
-    path = Path(folder) / "quasistatic-limit.json"
-    if not path.exists():
+    doc = _study(folder, "quasistatic-limit")
+    if doc is None:
         return ""
-    doc = json.loads(path.read_text())
-
-    def num(v, fmt):
-        return "-" if v is None else format(v, fmt)
 
     lines = ["| path (quasistatic) | a0 / l_c, step | H / l_c | l_c / h | w_f / l_c | h_f / l_c | "
              "w_f, h_f at closing | fed at closing | closing x | widest | "
@@ -212,8 +218,8 @@ def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
           "fold_height_lc": doc["paper"]["mk_height_lc"]}
     for key, e in doc.get("limit", {}).items():
         ref = mk.get(key)
-        lines.append(f"| {key} | {e['finest']:.5f} | {num(e['first_order'], '.5f')} | "
-                     f"{num(e['order'], '.2f')} | {num(e['measured_order'], '.5f')} | "
+        lines.append(f"| {key} | {e['finest']:.5f} | {_num(e['first_order'], '.5f')} | "
+                     f"{_num(e['order'], '.2f')} | {_num(e['measured_order'], '.5f')} | "
                      + (f"{100 * rel(e['value'], ref):+.2f} % |" if ref and e.get("value")
                         is not None else "- |"))
     dyn = (doc.get("dynamic") or {}).get("rows") or []
@@ -234,10 +240,9 @@ def quasistatic_limit_table(folder: Path | str = DEFAULT_OUT) -> str:
 def convergence_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The convergence study: means +- standard errors over the same folds, and the relative
     change of each variant (in standard errors of the difference)."""
-    path = Path(folder) / "convergence.json"
-    if not path.exists():
+    doc = _study(folder, "convergence")
+    if doc is None:
         return ""
-    doc = json.loads(path.read_text())
     var = ("base", "a0/2", "dt/2")
     lines = ["| case | quantity | base | a0/2 | change | dt/2 | change |",
              "|---|---|---|---|---|---|---|"]
@@ -263,10 +268,9 @@ def phase_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The phase-diagram study's V_c three ways per viscosity: the morphology bisection,
     the speed sweep's l_f(V0) curve crossing the paper's l_fc (how the paper reads V_c off
     Fig. 6) and Eq. 16, each against Eq. 16 with the paper's l_fc."""
-    path = Path(folder) / "phase-diagram.json"
-    if not path.exists():
+    doc = _study(folder, "phase-diagram")
+    if doc is None:
         return ""
-    doc = json.loads(path.read_text())
 
     def cell(v, ref):
         if v is None:
@@ -288,27 +292,23 @@ def phase_table(folder: Path | str = DEFAULT_OUT) -> str:
 
 def viscosity_table(folder: Path | str = DEFAULT_OUT) -> str:
     """The viscosity study: one line per row of its JSON (a family's realisations pooled)."""
-    path = Path(folder) / "viscosity.json"
-    if not path.exists():
+    doc = _study(folder, "viscosity")
+    if doc is None:
         return ""
-    doc = json.loads(path.read_text())
-
-    def num(v, fmt):
-        return "-" if v is None else format(v, fmt)
 
     lines = ["| options (fold definition) | mu/mu_* | Fr | a0 / l_c | dt (s) | runs | folds | "
              "l_f / l_c | w_f / l_c | h_f / l_c | morphology | steady | max angle (deg) |",
              "|---" * 13 + "|"]
     for r, d in zip(doc.get("rows", []), doc.get("row_details", [])):
-        lf = num(r["fold_length_lc"], ".3g")
+        lf = _num(r["fold_length_lc"], ".3g")
         if r["fold_length_se_lc"] is not None:
             lf += f" +- {r['fold_length_se_lc']:.2g}"
         lines.append(f"| {r['options']} | {r['viscosity_ratio']:g} | {r['froude']:g} | "
-                     f"{num(r['spacing_lc'], '.3g')} | {num(r['dt'], '.3g')} | "
+                     f"{_num(r['spacing_lc'], '.3g')} | {_num(r['dt'], '.3g')} | "
                      f"{r['n_realisations']} | {d['n_folds']} | {lf} | "
-                     f"{num(r['fold_width_lc'], '.3g')} | {num(r['fold_height_lc'], '.3g')} | "
+                     f"{_num(r['fold_width_lc'], '.3g')} | {_num(r['fold_height_lc'], '.3g')} | "
                      f"{r['morphology'] or '-'} | {r['steady']} | "
-                     f"{num(d.get('max_bending_angle_deg'), '.0f')} |")
+                     f"{_num(d.get('max_bending_angle_deg'), '.0f')} |")
     return "\n".join(lines) + "\n"
 
 
