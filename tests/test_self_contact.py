@@ -137,12 +137,16 @@ def _listed(pairs: pair_list.PairList, n: int) -> set[tuple[int, int]]:
 
 
 @pytest.mark.parametrize("mu, lo", [(0.0, 0), (0.4, 0), (0.4, 25)])
-def test_listed_forces_are_the_all_pairs_search_bit_for_bit(mu, lo):
+def test_listed_forces_are_the_all_pairs_search_to_round_off(mu, lo):
     # The list holds the pairs within D + skin, p then j ascending; evaluated in that
     # order, the pairs within D add their forces in the all-pairs search's order and the
-    # others add nothing (no floating-point operation at all), so forces and powers are
-    # equal bit for bit, not only to round-off: on the list as built, and on the list kept
-    # while every particle moved by less than half the skin (the contacts changed).
+    # others add nothing, on the list as built and on the list kept while every particle
+    # moved by less than half the skin (the contacts changed).  Compiled together the two
+    # are equal bit for bit; but a clean clone's test run (the suite on 2 workers filling
+    # the numba cache) gave differences of up to 4.4e-15 on forces of ~10 (a few ulps of
+    # each particle's sum of ~10 contacts: the cached specialisations of _evaluate differ
+    # in their code), so the check is to 1e-13 of the largest force: a listed pair left
+    # out or counted twice moves a force by ~1.
     pos, vel, k = _random_contacts(3)
     k = k._replace(mu=mu)
     n = len(pos)
@@ -163,8 +167,10 @@ def test_listed_forces_are_the_all_pairs_search_bit_for_bit(mu, lo):
         assert np.array_equal(pairs.ref[:n], pos)  # not rebuilt at ``at``
         reference = evaluate(sc.all_pairs_forces, k, at)
         assert np.count_nonzero(reference[:n]) > 10  # many contacts
-        assert np.array_equal(evaluate(sc.listed_forces, k, pairs, at), reference)
-        assert np.array_equal(evaluate(sc.forces, k, at), reference)
+        scale = 1e-13 * np.abs(reference).max()
+        np.testing.assert_allclose(evaluate(sc.listed_forces, k, pairs, at), reference,
+                                   rtol=0, atol=scale)
+        np.testing.assert_allclose(evaluate(sc.forces, k, at), reference, rtol=0, atol=scale)
     assert _within(moved, n, k.d) - _within(pos, n, k.d)  # the kept list had new contacts
 
 

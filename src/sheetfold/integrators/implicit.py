@@ -478,8 +478,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
         lo = max(awake - 1, 0)  # the awake part and its fixed end (the last sleeping one)
         _stage_factors(s, scr, lo, n, dt, midpoint, split, ground)
         # 1. bending kick at (x, v)
-        same_chain = n == n_last and awake == awake_last
-        # while the chain stays, the positions are the last step's end (its geometry)
+        same_chain = n == n_last and awake == awake_last  # see n_last above
         known = (ANGLES if split else GEOMETRY) if same_chain else NOTHING
         d_bend, max_angle = _bending(s.pos, s.vel, n, forces, bw, awake, known, s.history)
         w_bound = _kick(s, bw, scr, n, dt, m, _FIRST_KICK, awake, midpoint)
@@ -510,8 +509,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
         book(s, max_angle, d_num - err, w_bound)
         fc.book(s, forces, (segment_ledger, d_bend, d_part, (d_cont,), (d_fric,), d_pair),
                 (1.0, dt, 1.0, 1.0, 1.0, dt))
-        n_last = n
-        awake_last = awake
+        n_last, awake_last = n, awake
         finish_step(s, c, forces, t, v_feed, sleep, lo, u)  # _finish moved the fixed end
     return OK
 
