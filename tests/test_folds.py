@@ -442,6 +442,29 @@ def test_summarise_run_in_memory():
     _check_hook_output(fa.summarise_run(None, mem, summary), summary, lengths)
 
 
+def test_summarise_run_judges_steady_with_the_runs_own_steady_folds():
+    """summary.json's steady state uses ``run.steady_folds``, the criterion an ``until =
+    "steady"`` run stops on (it used the default 3 whatever the run said).
+
+    The synthetic sheet has 4 complete folds that agree after a different start-up fold:
+    4 successive agreeing folds are there, 5 are not."""
+    times, frames, lengths = _steady_sheet()
+    t_td, i_td = fa.detect_touchdowns(times, frames, A0, LC)
+    mem = io.MemoryFrames()
+    for t, p in zip(times, frames):
+        mem.append(t, p, np.zeros_like(p), {})
+    mem.set_touchdowns(t_td, i_td)
+    steady = {}
+    for k in (3, 4, 5):
+        summary = _summary(i_td, t_td)
+        summary["parameters"]["run"] = {"steady_folds": k}
+        steady[k] = fa.summarise_run(None, mem, summary)["steady"]
+    assert steady[3]["reached"] and steady[4]["reached"]
+    assert steady[3]["steady_from_fold"] == steady[4]["steady_from_fold"] == 1
+    assert steady[4]["fold_length_lc"] == pytest.approx(lengths[1] / LC, abs=A0 / LC)
+    assert steady[5]["reached"] is False
+
+
 def test_summarise_run_without_folds_does_not_fail():
     mem = io.MemoryFrames()
     hanging = np.column_stack([np.zeros(20), 0.05 * LC + np.arange(20) * A0])

@@ -28,7 +28,7 @@ from .forces import (air, axial, axial_arms, bending, bending_arms, contact, fri
                      pair_list, self_contact)
 from .forces.air import Air
 from .forces.contact import Ground
-from .forces.compose import ledger_slots
+from .forces.ledger import ledger_slots
 
 #: Every force module, in the order the integrators apply them (particle forces add up in
 #: this order: gravity first, so that results without air are those of the paper's code;

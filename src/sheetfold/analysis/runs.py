@@ -66,6 +66,9 @@ def track_run(out_dir: Path | str | None = None, frames: Any = None,
 def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dict[str, Any]:
     """The ``simulate(..., analyse=)`` hook: ``folds`` (extended) and ``steady`` for summary.json.
 
+    ``steady`` is judged with the run's ``run.steady_folds`` successive folds (3 when the
+    summary has none), the criterion an ``until = "steady"`` run stopped on.
+
     Keeps the kernel's ``folds`` keys (touchdowns, touchdown_times, touchdown_particles) and
     adds ``list`` (one dict per fold, see :func:`detect_folds`), ``n_folds`` and the
     definitions used; ``regime`` labels the folds after the start-up (``analysis.regime``)
@@ -76,7 +79,9 @@ def summarise_run(out_dir: Path | str | None, frames: Any, summary: dict) -> dic
     base = dict((summary or {}).get("folds", {}))
     try:
         tracker = track_run(out_dir, frames, summary)
-        folds, steady, pile = tracker.folds(), tracker.steady(), tracker.pile_summary()
+        # the run's own criterion (``run.steady_folds``: where ``until = "steady"`` stopped)
+        k = ((summary or {}).get("parameters") or {}).get("run", {}).get("steady_folds", STEADY_K)
+        folds, steady, pile = tracker.folds(), tracker.steady(k=int(k)), tracker.pile_summary()
     except Exception as e:  # noqa: BLE001 - the run's summary must still be written
         msg = f"fold analysis failed: {type(e).__name__}: {e}"
         base.update(list=[], n_folds=0, error=msg)

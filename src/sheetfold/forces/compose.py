@@ -22,10 +22,9 @@ The hooks, by where a force acts (``ACTS_ON``):
   :func:`ground_stage_stiffness`, :func:`ground_spring_energy`
 * friction: :func:`friction_force`, :func:`friction_stage_bounds`
 
-and the energy ledger: each hook that dissipates returns a tuple of increments, one per
-``LEDGER`` entry of the modules of that kind; :func:`ledger_plus` adds two such tuples
-(as a reassociable sum: see ``_plus``), :func:`book` adds a step's tuples to ``state.acc``
-at the modules' slots (:func:`ledger_slots`, the same layout the model builds).
+Each hook that dissipates also returns a tuple of ledger increments, one per ``LEDGER``
+entry of the modules of that kind; :mod:`.ledger` adds such tuples and books them in the
+state.  :func:`hook` is how a hook is declared (``ledger`` declares its own with it).
 """
 
 from __future__ import annotations
@@ -35,30 +34,16 @@ from types import ModuleType
 from typing import Any, Callable
 
 from numba import types
-from numba.extending import intrinsic, overload
-
-from ..state import ACC_FIXED
+from numba.extending import overload
 
 
 #: numba compiles an inlined overload's implementation whole before inlining its IR, and
 #: never uses the machine code: skip its optimisation and wrappers (cold-start compile time)
-_TYPING_ONLY = {"_dbg_optnone": True, "no_cfunc_wrapper": True}
+TYPING_ONLY = {"_dbg_optnone": True, "no_cfunc_wrapper": True}
 #: a hook compiled apart: the kernels' arithmetic (see ``integrators.step.KERNEL_MATH``)
-_CALLED = {"fastmath": {"contract", "arcp", "nsz"}, "error_model": "numpy",
+CALLED = {"fastmath": {"contract", "arcp", "nsz"}, "error_model": "numpy",
            "no_cfunc_wrapper": True}
 
-
-@intrinsic
-def _plus(typingctx, total, x):
-    """``total + x`` for a loop's ledger sum, free to be reassociated.
-
-    The flag sits on this one addition only (numba's fastmath would put it on the whole
-    kernel): the compiler may vectorise the loop, summing in several partial sums (a
-    round-off change to the ledger), while the physics keeps its order of operations.
-    """
-    def codegen(context, builder, sig, args):
-        return builder.fadd(args[0], args[1], flags=("reassoc", "nsz"))
-    return types.float64(types.float64, types.float64), codegen
 
 
 def module_of(constants_type: types.Type) -> ModuleType:
@@ -72,16 +57,7 @@ def _of_kind(forces_type: types.BaseTuple, kind: str) -> list[tuple[int, ModuleT
     return [(i, m) for i, m in found if m.ACTS_ON == kind]
 
 
-def ledger_slots(modules: list[ModuleType]) -> list[int]:
-    """The ``state.acc`` slot of each module's first ledger entry, in model order."""
-    slots, slot = [], ACC_FIXED
-    for module in modules:
-        slots.append(slot)
-        slot += len(module.LEDGER)
-    return slots
-
-
-def _generate(name: str, args: str, lines: list[str], env: dict[str, Any]) -> Callable:
+def generate(name: str, args: str, lines: list[str], env: dict[str, Any]) -> Callable:
     """A function ``name(args)`` with this body (a hook's implementation for one model)."""
     source = f"def {name}({args}):\n" + "".join(f"    {line}\n" for line in lines)
     scope = dict(env)
@@ -99,7 +75,7 @@ def _history_rows(forces_type: types.BaseTuple) -> list[int]:
     return rows
 
 
-def _hook(kind: str, args: str, body: Callable[..., list[str]], history: bool = False,
+def hook(kind: str, args: str, body: Callable[..., list[str]], history: bool = False,
           inline: bool = True):
     """Declare a hook over the modules of ``kind``: ``body(modules)`` writes its code
     (``history``: ``body(modules, rows)``, rows[k] the first history row of modules[k]).
@@ -117,14 +93,14 @@ def _hook(kind: str, args: str, body: Callable[..., list[str]], history: bool = 
                 lines = body(mods, [rows[i] for i, _ in mods])
             else:
                 lines = body(mods)
-            return _generate(stub.__name__, args, lines, {f"m{i}": m for i, m in mods})
+            return generate(stub.__name__, args, lines, {f"m{i}": m for i, m in mods})
 
         # numba wants the typing function's signature to be the implementation's
-        typing = _generate("typing", args, ["return select(forces)"], {"select": select})
+        typing = generate("typing", args, ["return select(forces)"], {"select": select})
         if inline:
-            overload(stub, inline="always", jit_options=_TYPING_ONLY)(typing)
+            overload(stub, inline="always", jit_options=TYPING_ONLY)(typing)
         else:
-            overload(stub, jit_options=_CALLED)(typing)
+            overload(stub, jit_options=CALLED)(typing)
         return stub
     return decorate
 
@@ -168,7 +144,7 @@ def _keeps_history(m: ModuleType) -> bool:
     return getattr(m, "HISTORY_ROWS", 0) > 0
 
 
-_hook("segment", "forces, length, rate, history, j",
+hook("segment", "forces, length, rate, history, j",
       lambda mods, rows: _sum("m{i}.tension(forces[{i}], length, rate, history, {h}, j)",
                               mods, "0.0, ()", 1, True, rows), history=True
       )(segment_tension)
@@ -183,7 +159,7 @@ def advance_history(forces, history, j, length, rate, dt):
     """Advance the internal variables of segment j over a step (modules with history)."""
 
 
-_hook("segment", "forces, history, j, length, rate, dt",
+hook("segment", "forces, history, j, length, rate, dt",
       lambda mods, rows: _advance_lines(mods, rows, "length, rate"), history=True
       )(advance_history)
 
@@ -218,7 +194,7 @@ def segment_advance_over(forces, history, j, old, new, dt):
     segments' ledger tuple of their dissipation)."""
 
 
-_hook("segment", "forces, history, j, old, new, dt", _over_lines, history=True
+hook("segment", "forces, history, j, old, new, dt", _over_lines, history=True
       )(segment_advance_over)
 
 
@@ -227,7 +203,7 @@ def segment_stage_tension(forces, length_old, length, history, j, dt, alpha):
     length, its derivative by the length, their tension with the history as it is)."""
 
 
-_hook("segment", "forces, length_old, length, history, j, dt, alpha",
+hook("segment", "forces, length_old, length, history, j, dt, alpha",
       lambda mods, rows: _sum(
           "m{i}.stage_tension(forces[{i}], length_old, length, history, {h}, j, dt, alpha)",
           [(i, m) for i, m in mods if _keeps_history(m)], "0.0, 0.0, 0.0", 3, False,
@@ -239,7 +215,7 @@ def spring_tension(forces, length):
     """The elastic part of a segment's tension at this length."""
 
 
-_hook("segment", "forces, length",
+hook("segment", "forces, length",
       lambda mods: _sum("m{i}.spring_tension(forces[{i}], length)", mods, "0.0")
       )(spring_tension)
 
@@ -248,7 +224,7 @@ def segment_stiffness(forces, inv_length):
     """(K along the segment, K across it, C along it) for the implicit stage."""
 
 
-_hook("segment", "forces, inv_length",
+hook("segment", "forces, inv_length",
       lambda mods: _sum("m{i}.stiffness(forces[{i}], inv_length)", mods, "0.0, 0.0, 0.0", 3)
       )(segment_stiffness)
 
@@ -257,7 +233,7 @@ def segment_energy(forces, length):
     """A segment's stored energy at this length."""
 
 
-_hook("segment", "forces, length",
+hook("segment", "forces, length",
       lambda mods: _sum("m{i}.segment_energy(forces[{i}], length)", mods, "0.0")
       )(segment_energy)
 
@@ -266,7 +242,7 @@ def segment_energy_change(forces, length_old, length_new):
     """Change of a segment's stored energy between two lengths."""
 
 
-_hook("segment", "forces, length_old, length_new",
+hook("segment", "forces, length_old, length_new",
       lambda mods: _sum("m{i}.energy_change(forces[{i}], length_old, length_new)", mods, "0.0")
       )(segment_energy_change)
 
@@ -278,7 +254,7 @@ def hinge_shears(forces, theta, theta_dot, w1, w2, inv_l1, inv_l2, history, j):
     :func:`segment_tension` (a module with history gets its rows and j)."""
 
 
-_hook("hinge", "forces, theta, theta_dot, w1, w2, inv_l1, inv_l2, history, j",
+hook("hinge", "forces, theta, theta_dot, w1, w2, inv_l1, inv_l2, history, j",
       lambda mods, rows: _sum(
           "m{i}.shears(forces[{i}], theta, theta_dot, w1, w2, inv_l1, inv_l2{h})", mods,
           "0.0, 0.0, ()", 2, True,
@@ -290,7 +266,7 @@ def advance_hinge_history(forces, history, j, theta, theta_dot, dt):
     """Advance the internal variables of hinge j over a step (modules with history)."""
 
 
-_hook("hinge", "forces, history, j, theta, theta_dot, dt",
+hook("hinge", "forces, history, j, theta, theta_dot, dt",
       lambda mods, rows: _advance_lines(mods, rows, "theta, theta_dot"), history=True
       )(advance_hinge_history)
 
@@ -299,7 +275,7 @@ def hinge_advance_over(forces, history, j, old, new, dt):
     """As :func:`segment_advance_over`, for hinge j turning from ``old`` to ``new``."""
 
 
-_hook("hinge", "forces, history, j, old, new, dt", _over_lines, history=True
+hook("hinge", "forces, history, j, old, new, dt", _over_lines, history=True
       )(hinge_advance_over)
 
 
@@ -307,31 +283,9 @@ def hinge_energy(forces, theta):
     """A hinge's stored energy when turned by theta."""
 
 
-_hook("hinge", "forces, theta",
+hook("hinge", "forces, theta",
       lambda mods: _sum("m{i}.hinge_energy(forces[{i}], theta)", mods, "0.0")
       )(hinge_energy)
-
-
-def _zero_lines(mods, dissipative_only: bool = False) -> list[str]:
-    size = sum(len(m.LEDGER) for _, m in mods if m.DISSIPATIVE or not dissipative_only)
-    return [f"return ({'0.0, ' * size})"]
-
-
-def zero_segment_ledger(forces):
-    """The segments' ledger tuple, zero."""
-
-
-def zero_hinge_ledger(forces):
-    """The hinges' ledger tuple, zero."""
-
-
-def zero_particle_ledger(forces):
-    """The dissipative particle forces' ledger tuple, zero."""
-
-
-_hook("segment", "forces", _zero_lines, inline=False)(zero_segment_ledger)
-_hook("hinge", "forces", _zero_lines, inline=False)(zero_hinge_ledger)
-_hook("particle", "forces", lambda mods: _zero_lines(mods, True), inline=False)(zero_particle_ledger)
 
 
 # -- particles ----------------------------------------------------------------------------
@@ -351,7 +305,7 @@ def particle_force(forces, x, y, vx, vy, tx, ty, fx, fy):
     """(fx, fy) plus the particle forces; and the dissipative ones' forces (a tuple)."""
 
 
-_hook("particle", "forces, x, y, vx, vy, tx, ty, fx, fy",
+hook("particle", "forces, x, y, vx, vy, tx, ty, fx, fy",
       lambda mods: _particle_lines("m{i}.force(forces[{i}], x, y, vx, vy, tx, ty)", mods)
       )(particle_force)
 
@@ -375,7 +329,7 @@ def _impulse_lines(mods) -> list[str]:
     return lines + [f"return bx, by, ({', '.join(kept)}{',' if kept else ''})"]
 
 
-_hook("particle", "forces, dt, x, y, vx, vy, tx, ty", _impulse_lines)(particle_impulse)
+hook("particle", "forces, dt, x, y, vx, vy, tx, ty", _impulse_lines)(particle_impulse)
 
 
 def particle_work(forces, dissipative, vbx, vby, dt):
@@ -390,7 +344,7 @@ def _work_lines(mods) -> list[str]:
     return [f"return ({', '.join(terms)}{',' if terms else ''})"]
 
 
-_hook("particle", "forces, dissipative, vbx, vby, dt", _work_lines)(particle_work)
+hook("particle", "forces, dissipative, vbx, vby, dt", _work_lines)(particle_work)
 
 
 def particle_work_error(forces, dt, vbx, vby, dx, dy):
@@ -398,7 +352,7 @@ def particle_work_error(forces, dt, vbx, vby, dx, dy):
     potential (zero for a consistent step): what the implicit stage books as its error."""
 
 
-_hook("particle", "forces, dt, vbx, vby, dx, dy",
+hook("particle", "forces, dt, vbx, vby, dx, dy",
       lambda mods: _sum("m{i}.work_error(forces[{i}], dt, vbx, vby, dx, dy)",
                         [(i, m) for i, m in mods if not m.DISSIPATIVE], "0.0")
       )(particle_work_error)
@@ -408,7 +362,7 @@ def particle_potential(forces, x, y):
     """Potential energy of a particle at (x, y) in the conservative particle forces."""
 
 
-_hook("particle", "forces, x, y",
+hook("particle", "forces, x, y",
       lambda mods: _sum("m{i}.potential(forces[{i}], x, y)",
                         [(i, m) for i, m in mods if not m.DISSIPATIVE], "0.0")
       )(particle_potential)
@@ -420,7 +374,7 @@ def has_pairs(forces):
     """Whether the model has pair terms (a compile-time constant)."""
 
 
-_hook("pair", "forces", lambda mods: [f"return {bool(mods)}"])(has_pairs)
+hook("pair", "forces", lambda mods: [f"return {bool(mods)}"])(has_pairs)
 
 
 def pair_forces(forces, pos, vel, lo, n, fx, fy, pairs):
@@ -435,7 +389,7 @@ def _pair_call(i, m) -> str:
     return f"m{i}.forces(forces[{i}], pos, vel, lo, n, fx, fy)"
 
 
-_hook("pair", "forces, pos, vel, lo, n, fx, fy, pairs",
+hook("pair", "forces, pos, vel, lo, n, fx, fy, pairs",
       lambda mods: _sum(_pair_call, mods, "()", 0, True),
       inline=False)(pair_forces)
 
@@ -455,7 +409,7 @@ def _pair_list_body(mods) -> list[str]:
     return [f"return m{listed[0][0]}.update_list(forces[{listed[0][0]}], pairs, pos, n)"]
 
 
-_hook("pair", "forces, pairs, pos, n", _pair_list_body, inline=False)(pair_list)
+hook("pair", "forces, pairs, pos, n", _pair_list_body, inline=False)(pair_list)
 
 
 # -- the ground and friction ----------------------------------------------------------------
@@ -471,14 +425,14 @@ def has_ground(forces):
     """Whether the model has a ground (a compile-time constant)."""
 
 
-_hook("ground", "forces", lambda mods: [f"return {bool(mods)}"])(has_ground)
+hook("ground", "forces", lambda mods: [f"return {bool(mods)}"])(has_ground)
 
 
 def ground_force(forces, y, vy):
     """(f_n, its dashpot part) of the ground on a particle at height y; (0, 0) without one."""
 
 
-_hook("ground", "forces, y, vy",
+hook("ground", "forces, y, vy",
       lambda mods: _single(mods, "m{i}.normal_force(forces[{i}], y, vy)", "0.0, 0.0")
       )(ground_force)
 
@@ -487,7 +441,7 @@ def ground_stage_force(forces, y_end, vy_end):
     """Normal force of an active contact at the end of an implicit step."""
 
 
-_hook("ground", "forces, y_end, vy_end",
+hook("ground", "forces, y_end, vy_end",
       lambda mods: _single(mods, "m{i}.stage_force(forces[{i}], y_end, vy_end)", "0.0")
       )(ground_stage_force)
 
@@ -496,7 +450,7 @@ def ground_stage_stiffness(forces, dt):
     """An active contact's term on its particle's y row of the implicit stage."""
 
 
-_hook("ground", "forces, dt",
+hook("ground", "forces, dt",
       lambda mods: _single(mods, "m{i}.stage_stiffness(forces[{i}], dt)", "0.0")
       )(ground_stage_stiffness)
 
@@ -505,7 +459,7 @@ def ground_spring_energy(forces, y):
     """The ground's stored energy for a particle at height y."""
 
 
-_hook("ground", "forces, y",
+hook("ground", "forces, y",
       lambda mods: _single(mods, "m{i}.spring_energy(forces[{i}], y)", "0.0")
       )(ground_spring_energy)
 
@@ -514,7 +468,7 @@ def friction_force(forces, f_n, v_trial, mass, dt):
     """The tangential force of friction (0 without a friction law)."""
 
 
-_hook("friction", "forces, f_n, v_trial, mass, dt",
+hook("friction", "forces, f_n, v_trial, mass, dt",
       lambda mods: _single(mods, "m{i}.force(forces[{i}], f_n, v_trial, mass, dt)", "0.0")
       )(friction_force)
 
@@ -523,56 +477,9 @@ def friction_stage_bounds(forces, f_n):
     """(stick bound, slide force) of friction for an implicit stage (no friction: -1, 0)."""
 
 
-_hook("friction", "forces, f_n",
+hook("friction", "forces, f_n",
       lambda mods: _single(mods, "m{i}.stage_bounds(forces[{i}], f_n)", "-1.0, 0.0")
       )(friction_stage_bounds)
-
-
-# -- the ledger ------------------------------------------------------------------------------
-
-def ledger_plus(a, b):
-    """Two ledger tuples added entry by entry (reassociable: see :func:`_plus`)."""
-
-
-@overload(ledger_plus, inline="always", jit_options=_TYPING_ONLY)
-def _ledger_plus(a, b):
-    if not isinstance(a, types.BaseTuple):
-        return None
-    terms = [f"_plus(a[{j}], b[{j}])" for j in range(len(a.types))]
-    return _generate("ledger_plus", "a, b", [f"return ({', '.join(terms)}{',' if terms else ''})"],
-                     {"_plus": _plus})
-
-
-def ledger_add(a, b):
-    """Two ledger tuples added entry by entry (in order)."""
-
-
-def ledger_mean(a, b):
-    """The mean of two ledger tuples, entry by entry."""
-
-
-def _entrywise(stub, expression: str) -> None:
-    @overload(stub, inline="always", jit_options=_TYPING_ONLY)
-    def implement(a, b):
-        if not isinstance(a, types.BaseTuple):
-            return None
-        terms = [expression.format(j=j) for j in range(len(a.types))]
-        return _generate(stub.__name__, "a, b",
-                         [f"return ({', '.join(terms)}{',' if terms else ''})"], {})
-
-
-_entrywise(ledger_add, "a[{j}] + b[{j}]")
-_entrywise(ledger_mean, "0.5 * (a[{j}] + b[{j}])")
-
-
-def segment_ledger_of(forces, value):
-    """A segments' ledger tuple with ``value`` in the first entry (an integrator that
-    measures the segments' dissipation as a whole books it there)."""
-
-
-_hook("segment", "forces, value",
-      lambda mods: [_zero_lines(mods)[0].replace("return (0.0, ", "return (value, ", 1)],
-      inline=False)(segment_ledger_of)
 
 
 def keep_direction(forces, scratch, i, column, tx, ty):
@@ -580,36 +487,9 @@ def keep_direction(forces, scratch, i, column, tx, ty):
     particle force will need it again (else nothing: no cost)."""
 
 
-_hook("particle", "forces, scratch, i, column, tx, ty",
+hook("particle", "forces, scratch, i, column, tx, ty",
       lambda mods: (["scratch[i, column] = tx", "scratch[i, column + 1] = ty"]
                     if any(m.DISSIPATIVE for _, m in mods) else []) + ["return None"]
       )(keep_direction)
 
-
-#: the kinds whose ledger tuples :func:`book` takes, in this order (particle: the
-#: dissipative particle forces only)
-BOOKED_KINDS = ("segment", "hinge", "particle", "ground", "friction", "pair")
-
-
-def book(s, forces, ledgers, scales):
-    """Add a step's ledger tuples to the state's slots: ``ledgers[k]`` (the tuple of the
-    modules acting on ``BOOKED_KINDS[k]``) times ``scales[k]``.  One hook for every kind:
-    each hook costs a compilation of its own on a cold start."""
-
-
-@overload(book, jit_options=_CALLED)
-def _book(s, forces, ledgers, scales):
-    if not isinstance(forces, types.BaseTuple):
-        return None
-    found = [module_of(t) for t in forces.types]
-    lines, taken = [], [0] * len(BOOKED_KINDS)
-    for module, slot in zip(found, ledger_slots(found)):
-        if module.ACTS_ON not in BOOKED_KINDS or (module.ACTS_ON == "particle"
-                                                  and not module.DISSIPATIVE):
-            continue
-        k = BOOKED_KINDS.index(module.ACTS_ON)
-        for e in range(len(module.LEDGER)):
-            lines.append(f"s.acc[{slot + e}] += ledgers[{k}][{taken[k]}] * scales[{k}]")
-            taken[k] += 1
-    return _generate("book", "s, forces, ledgers, scales", lines + ["return None"], {})
 

@@ -1,14 +1,10 @@
 """Stiff-aware integrators: the axial springs, their dashpots and the ground contact implicit.
 
-The paper's explicit scheme needs dt ~ 1e-7 s because of the contact spring
-(k_c = 1000 k_a) and the axial waves (sqrt(E/rho) ~ 866 m/s); the physics of folding
-(bending, gravity, inertia at the fold scale) lives on time scales a thousand times longer.
-These methods treat the stiff terms implicitly and bending explicitly, so dt is set by the
-bending kicks and by accuracy, not by the stiff terms (docs/methods.md has the details and
-the measurements).
+The paper's explicit dt (~1e-7 s) is set by the contact spring and the axial waves; folding
+lives on time scales a thousand times longer.  These methods take the stiff terms implicitly
+and bending explicitly, so dt is set by the bending kicks and accuracy (docs/methods.md).
 
 One step (``x``, ``v`` at t; held components keep their velocity; feeding as the reference):
-
 1. **Bending kick** (explicit): ``v1 = v + kappa dt B(x, v) / m``, B the bending force
    (elastic + viscous, `bending.element`); kappa = 1 for particles at the ground, whose
    kick the midpoint stage takes as an impulse on its right-hand side instead.
@@ -60,7 +56,7 @@ from numba.extending import overload
 
 from ..feeding import belt_velocity, move_feed
 from ..forces import compose as fc
-from ..forces import contact
+from ..forces import contact, ledger
 from ..model import Model
 from ..state import A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
@@ -113,7 +109,7 @@ def _bending(pos, vel, n, forces, bw, awake, known, history):
     bw[_B_HIGH, 0] = 0.0
     bw[_B_LOW, n - 1] = 0.0
     bw[_B_HIGH, n - 1] = 0.0
-    d_bend = fc.zero_hinge_ledger(forces)
+    d_bend = ledger.zero_hinge_ledger(forces)
     max_angle = 0.0
     for j in range(max(awake - 1, 1), n - 1):
         if known == ANGLES:
@@ -128,7 +124,7 @@ def _bending(pos, vel, n, forces, bw, awake, known, history):
                                         history, j)
         bw[_B_LOW, j] = s1
         bw[_B_HIGH, j] = s2
-        d_bend = fc.ledger_add(d_bend, power)
+        d_bend = ledger.ledger_add(d_bend, power)
         max_angle = max(max_angle, abs(theta))
     return d_bend, max_angle
 
@@ -269,7 +265,7 @@ def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chai
     friction, contact, the stage's error, boundary work).
     """
     d_axial = 0.0
-    d_part = fc.zero_particle_ledger(forces)
+    d_part = ledger.zero_particle_ledger(forces)
     d_num = 0.0
     d_fric = 0.0
     d_cont = 0.0
@@ -370,7 +366,7 @@ def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chai
         err += err_part
         _keep_for_diagnosis(scr, i, err_part, vbx * dt - (nx - ox), vby * dt - (ny - oy),
                             gsx, gsy, f_n, rebound, nx - (ox + dt * (vx1 + wx)))
-        d_part = fc.ledger_add(d_part, fc.particle_work(forces, dissipative, vbx, vby, dt))
+        d_part = ledger.ledger_add(d_part, fc.particle_work(forces, dissipative, vbx, vby, dt))
         if ground:
             # the contact (spring and dashpot, unresolved in time) as one element: what
             # it dissipates is minus its work minus the change of its energy
@@ -496,18 +492,18 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
             remember_sliding(s, scr, lo, n)
         # the rheology arms, once a step (no code without them)
         err, segment_ledger = advance_histories(s, scr, bw, lo, n, forces, dt, err,
-                                                fc.segment_ledger_of(forces, d_axial))
+                                                ledger.segment_ledger_of(forces, d_axial))
         d_pair2, w_pair, pairs = pair_kick(s, forces, awake, n, dt, m, pair_rows, _SECOND_KICK,
                                            scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1], pairs)
         w_bound += w_pair
-        d_pair = fc.ledger_mean(d_pair, d_pair2)
+        d_pair = ledger.ledger_mean(d_pair, d_pair2)
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
             d_bend2, _ = _bending(s.pos, s.vel, n, forces, bw, awake, _GEOMETRY_KNOWN, s.history)
             w_bound += _kick(s, bw, scr, n, dt, m, _SECOND_KICK, awake, _FIRST_KICK)
-            d_bend = fc.ledger_mean(d_bend, d_bend2)
+            d_bend = ledger.ledger_mean(d_bend, d_bend2)
         book(s, max_angle, d_num - err, w_bound)
-        fc.book(s, forces, (segment_ledger, d_bend, d_part, (d_cont,), (d_fric,), d_pair),
+        ledger.book(s, forces, (segment_ledger, d_bend, d_part, (d_cont,), (d_fric,), d_pair),
                 (1.0, dt, 1.0, 1.0, 1.0, dt))
         n_last, awake_last = n, awake
         finish_step(s, c, forces, t, v_feed, sleep, lo, u)  # _finish moved the fixed end
@@ -533,7 +529,7 @@ def _advance_histories(s, scr, bw, lo, n, forces, dt, err, segment_ledger):
         err += change
         for e in d:
             err += e
-        segment_ledger = fc.ledger_add(segment_ledger, d)
+        segment_ledger = ledger.ledger_add(segment_ledger, d)
     for j in range(max(lo, 1), n - 1):
         theta = angle(bw[_B_EX, j - 1], bw[_B_EY, j - 1], bw[_B_EX, j], bw[_B_EY, j])
         fc.hinge_advance_over(forces, s.history, j, bw[_B_THETA, j], theta, dt)

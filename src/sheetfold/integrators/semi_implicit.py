@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..forces import compose as fc
-from ..forces.compose import _plus
+from ..forces import ledger
 from ..model import Model
 from ..state import C_ASLEEP, C_N, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
@@ -125,8 +125,8 @@ def _resultants(pos, vel, n, forces, w, history, dt, awake=0):
     acts on particles ``awake ..`` is evaluated (the others are asleep).
     Returns (segment ledger tuple, hinge ledger tuple, largest |theta|): powers.
     """
-    d_seg = fc.zero_segment_ledger(forces)
-    d_hinge = fc.zero_hinge_ledger(forces)
+    d_seg = ledger.zero_segment_ledger(forces)
+    d_hinge = ledger.zero_hinge_ledger(forces)
     max_angle = 0.0
     # loops written as range(count) + offset: numba's range(start, stop) costs ~15 %
     # here (measured), the form below vectorises as well as range(stop)
@@ -140,7 +140,7 @@ def _resultants(pos, vel, n, forces, w, history, dt, awake=0):
         w[W_EY, j] = ey
         w[W_INV_L, j] = inv
         w[W_TENSION, j] = tension
-        d_seg = fc.ledger_plus(d_seg, power)
+        d_seg = ledger.ledger_plus(d_seg, power)
     # a zero "segment" n-1 above the top particle, so that its resultant is zero
     for row in (W_EX, W_EY, W_TENSION, W_SHEAR_TOP, W_SHEAR_BOTTOM):
         w[row, n - 1] = 0.0
@@ -160,7 +160,7 @@ def _resultants(pos, vel, n, forces, w, history, dt, awake=0):
         fc.advance_hinge_history(forces, history, j, theta, theta_dot, dt)
         w[W_SHEAR_TOP, j - 1] = s1  # hinge j is at the top of segment j-1 (its lower arm)
         w[W_SHEAR_BOTTOM, j] = s2  # and at the bottom of segment j
-        d_hinge = fc.ledger_plus(d_hinge, power)
+        d_hinge = ledger.ledger_plus(d_hinge, power)
         max_angle = larger(max_angle, abs(theta))
     return d_seg, d_hinge, max_angle
 
@@ -215,7 +215,7 @@ def _move(s, c, forces, awake, n, u):
     d_fric = 0.0
     d_cont = 0.0
     w_bound = 0.0
-    d_part = fc.zero_particle_ledger(forces)
+    d_part = ledger.zero_particle_ledger(forces)
     landings = 0
     f_fric = 0.0  # the friction forces' sum
     # particle i's internal force is res[i] - res[i-1]; the sheet's direction there is
@@ -239,13 +239,13 @@ def _move(s, c, forces, awake, n, u):
         prev_y = ry
         prev_ex = ex
         prev_ey = ey
-        d_num = _plus(d_num, a)
-        d_fric = _plus(d_fric, b)
-        d_cont = _plus(d_cont, d)
-        w_bound = _plus(w_bound, e)
-        d_part = fc.ledger_plus(d_part, f)
+        d_num = ledger.plus(d_num, a)
+        d_fric = ledger.plus(d_fric, b)
+        d_cont = ledger.plus(d_cont, d)
+        w_bound = ledger.plus(w_bound, e)
+        d_part = ledger.ledger_plus(d_part, f)
         landings += lands
-        f_fric = _plus(f_fric, ff)
+        f_fric = ledger.plus(f_fric, ff)
     # on a belt (u != 0) friction's lab-frame work -d_fric is the belt's work u F dt plus
     # what it dissipates relative to the belt: book them apart (exact zeros for u = 0)
     belt_work = u * f_fric * dt
@@ -295,7 +295,7 @@ def advance(s, c, forces, nsteps, sleep=None, pairs=None):
         d_num, d_fric, d_cont, w_bound, d_part, landings = _move(s, c, forces, awake, n, u)
         landing_due = landings > 0
         book(s, max_angle, d_num, w_bound)
-        fc.book(s, forces, (d_seg, d_hinge, d_part, (d_cont,), (d_fric,), d_pair),
+        ledger.book(s, forces, (d_seg, d_hinge, d_part, (d_cont,), (d_fric,), d_pair),
                 (dt, dt, 1.0, 1.0, 1.0, dt))
         finish_step(s, c, forces, t, v_feed, sleep, awake, u)
         if sleep is not None and s.counts[C_ASLEEP] < awake:
