@@ -17,8 +17,9 @@ from sheetfold.analysis.folds import fold_geometry
 from sheetfold.studies import fits, paper, reproduce as rp
 from sheetfold.studies.cases import Case
 from sheetfold.studies.common import STUDY_METHOD, resolve_method, sim_base
-from sheetfold.studies.geometry import fit_geometry
+from sheetfold.studies.geometry import fit_geometry, height_measure_sensitivity
 from sheetfold.studies.phase import phase_brackets
+from sheetfold.studies.quasistatic import _closing, contact_line_at_feed
 from sheetfold.studies.registry import STUDIES
 from sheetfold.studies.study import Context, resolve_settings
 
@@ -94,6 +95,47 @@ def test_fit_geometry_recovers_m_n_p_q_and_critical_length():
     assert crit["contact_extrapolation"] == pytest.approx(4.65, abs=1e-9)
     assert crit["height_intersection"] == pytest.approx(4.65, abs=1e-9)
     assert 4.2 < crit["class_boundary"] < 5.3 and not crit["classes_overlap"]
+
+
+def test_eq14_by_height_measure_recovers_each_line():
+    """The h_f-window sensitivity refits Eq. 14 with h_f read three ways: on points whose
+    three heights lie on three known lines (close < window < max, as a point-contact fold
+    that keeps rising), each fit gives back its line to round-off, over the point-contact
+    runs that have all three (a line-contact run and one without the measures are left
+    out)."""
+    lines = {"close": (0.20, 0.04), "window": (0.23, 0.05), "max": (0.25, 0.07)}
+    pts = [{"fold_length_lc": lf, "morphology": "point",
+            "fold_height_by_measure_lc": {k: m * lf + n for k, (m, n) in lines.items()}}
+           for lf in (1.0, 1.8, 2.5, 3.3, 4.1)]
+    pts.append({"fold_length_lc": 8.0, "morphology": "line",
+                "fold_height_by_measure_lc": {k: 0.9 for k in lines}})
+    pts.append({"fold_length_lc": 2.0, "morphology": "point", "fold_height_by_measure_lc": None})
+    sens = height_measure_sensitivity(pts)
+    assert (sens["n_runs"], sens["n_point_runs"]) == (5, 6)
+    for k, (m, n) in lines.items():
+        assert sens[k]["m"] == pytest.approx(m, abs=1e-12)
+        assert sens[k]["n"] == pytest.approx(n, abs=1e-12)
+
+
+def test_self_contact_curve6_is_the_upper_layer_reaching_the_ground():
+    """With self-contact the quasistatic fold's curve 6 is the first frame from the closing
+    on where sheet fed after the closing particle lies on the ground itself (below half the
+    contact distance D), not on the lower layer (at D); the closing is read from the pile's
+    touchdowns, which the kernel's ground log does not have."""
+    D = 1e-4
+    lower = np.column_stack([np.linspace(0.0, -0.1, 11), np.zeros(11)])
+
+    def frame(upper_y):
+        upper = np.column_stack([np.linspace(-0.05, 0.01, len(upper_y)), upper_y])
+        return (0.0, np.vstack([lower, upper]))
+    frames = [frame([D, D, 0.02]), frame([D, D, D]), frame([D, D, 0.3 * D]), frame([D, 0.0, 0.0])]
+    assert contact_line_at_feed(frames, 0, 10, D) == 2
+    assert contact_line_at_feed(frames[:2], 0, 10, D) is None
+    summ = {"folds": {"touchdown_times": [], "touchdown_particles": [],
+                      "pile": {"touchdown_times": [1.5], "touchdown_particles": [10]}}}
+    assert closing_touchdown(summ) == (1.5, 10)
+    del summ["folds"]["pile"]
+    assert closing_touchdown(summ) == (math.inf, None)
 
 
 def test_critical_length_with_overlapping_classes():

@@ -36,6 +36,26 @@ def _source_cases(ctx: Context) -> list[tuple[str, Case]]:
     return cases
 
 
+#: h_f by the part of its measurement window it is read from (the fold analysis' keys): the
+#: window's mean (the default), its first frame (the closing), its largest value
+HEIGHT_MEASURES = {"window": "fold_height_lc", "close": "fold_height_close_lc",
+                   "max": "fold_height_max_lc"}
+
+
+def _heights_by_measure(c: Case) -> dict[str, float] | None:
+    """The case's steady h_f by each of HEIGHT_MEASURES: the mean over the folds its
+    steady mean is over (from ``steady_from_fold`` on, or the last ``n_folds``); None if
+    those folds do not give back its h_f (then which folds they were is not known)."""
+    st, folds = c.steady, c.folds()
+    start = st.get("steady_from_fold")
+    used = ([f for f in folds if f["index"] >= start] if start is not None
+            else folds[len(folds) - int(st.get("n_folds") or 0):])
+    if not used or any(f.get(k) is None for f in used for k in HEIGHT_MEASURES.values()):
+        return None
+    out = {m: float(np.mean([f[k] for f in used])) for m, k in HEIGHT_MEASURES.items()}
+    return out if abs(out["window"] - st["fold_height_lc"]) <= 1e-9 * abs(out["window"]) else None
+
+
 def geometry_data(ctx: Context) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """(per-case steady points, per-fold points) from the source studies' cases."""
     pts, fold_pts = [], []
@@ -53,7 +73,8 @@ def geometry_data(ctx: Context) -> tuple[list[dict[str, Any]], list[dict[str, An
         if st.get("fold_length_lc") is not None:
             pts.append({**base, **{k: st.get(k) for k in (
                 "fold_length_lc", "fold_width_lc", "fold_height_lc", "contact_length_lc",
-                "morphology", "n_folds", "reached", "fold_length_std_lc")}})
+                "morphology", "n_folds", "reached", "fold_length_std_lc")},
+                        "fold_height_by_measure_lc": _heights_by_measure(c)})
         for f in c.folds():
             fold_pts.append({**base, "index": f["index"], **{k: f.get(k) for k in POINT_KEYS}})
     return pts, fold_pts
@@ -90,6 +111,21 @@ def fit_geometry(points: list[dict[str, Any]], fold_points: list[dict[str, Any]]
             "height_plateau_std_lc": float(h[line].std(ddof=1)) if line.sum() > 1 else None,
             "critical_fold_length_lc": primary, "critical": {"steady_points": crit,
                                                              "folds": crit_folds}}
+
+
+def height_measure_sensitivity(points: list[dict[str, Any]]) -> dict[str, Any]:
+    """Eq. 14 (h_f = m l_f + n over the point-contact runs) with h_f read each way of
+    HEIGHT_MEASURES, on the runs that have all of them (the same runs for every measure):
+    a point-contact fold's h_f keeps rising after it closes."""
+    use = [p for p in points if p["morphology"] == "point" and p.get("fold_height_by_measure_lc")]
+    lf = np.array([p["fold_length_lc"] for p in use], dtype=float)
+    out: dict[str, Any] = {"n_runs": len(use), "n_point_runs": sum(p["morphology"] == "point"
+                                                                  for p in points)}
+    for m in HEIGHT_MEASURES:
+        fit = fits.fit_line(lf, np.array([p["fold_height_by_measure_lc"][m] for p in use]))
+        out[m] = {"m": fit["slope"], "n": fit["intercept"], "m_se": fit.get("slope_se"),
+                  "n_se": fit.get("intercept_se")}
+    return out
 
 
 def critical_fold_length(ctx: Context) -> float | None:
@@ -147,6 +183,13 @@ def _comparison(g: dict[str, Any], lines: dict[str, Any]) -> list[dict[str, Any]
     rows[3]["note"] = (f"SE {_se(e15, 'intercept')}; the two w_f lines differ by at most "
                        f"{100 * lines['eq15_max_rel']:.1f} % over l_f = 1 .. "
                        f"{lines['eq15_range'][1]:.3g} l_c")
+    sens = g["height_measures"]
+    for m, what in (("close", "at the fold's closing frame"), ("max", "the largest in its window")):
+        for k, theirs in (("m", paper.M), ("n", paper.N)):
+            rows.append(compare(f"{k} (Eq. 14) with h_f {what}", sens[m][k], theirs,
+                                f"window mean on the same {sens['n_runs']} runs: "
+                                f"{sens['window'][k]:.4g}" if sens["window"][k] is not None
+                                else ""))
     for name, v in (("contact length of line folds extrapolated to 0 (every fold)",
                      g["critical"]["folds"]["contact_extrapolation"]),
                     ("contact length extrapolated to 0 (steady points)",
@@ -163,6 +206,7 @@ def run(ctx: Context) -> dict[str, Any]:
     if ctx.dry:
         return {}
     g = fit_geometry(pts, fold_pts, ctx.settings["line_contact_lc"])
+    g["height_measures"] = height_measure_sensitivity(pts)
     lines = line_differences(g)
     return {**{k: g[k] for k in ("m", "n", "p", "q", "critical_fold_length_lc",
                                  "height_plateau_lc", "height_plateau_std_lc")},
@@ -170,6 +214,7 @@ def run(ctx: Context) -> dict[str, Any]:
             "meets the mean h_f of the line-contact runs (Fig. 7a: h_f leaves its plateau)",
             "line_differences": lines,
             "fits": {"eq14": g["eq14_fit"], "eq15": g["eq15_fit"]}, "critical": g["critical"],
+            "height_measures": {"keys": HEIGHT_MEASURES, **g["height_measures"]},
             "points": pts, "fold_points": fold_pts,
             "paper": {"m": paper.M, "n": paper.N, "p": paper.P, "q": paper.Q,
                       "critical_fold_length_lc": paper.CRITICAL_FOLD_LENGTH_LC},

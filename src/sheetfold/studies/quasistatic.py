@@ -84,6 +84,28 @@ def _events(case: Case, frames: list, times: np.ndarray, t_close: float, closing
     return events, spread
 
 
+def closing_touchdown(summ: dict[str, Any]) -> tuple[float, int | None]:
+    """(time, particle) of the touchdown that closes the first fold (inf, None: none).
+
+    With self-contact the descending sheet lands on the lower layer, not on the ground: the
+    fold analysis' touchdowns on the pile (``folds.pile``) are the ones to read then."""
+    log = summ["folds"].get("pile") or summ["folds"]
+    times, particles = log["touchdown_times"], log["touchdown_particles"]
+    return (float(times[0]), int(particles[0])) if particles else (math.inf, None)
+
+
+def contact_line_at_feed(frames: list, k5: int, closing: int, distance: float) -> int | None:
+    """With self-contact, the first frame from the closing on where sheet laid after the
+    closing particle lies on the ground itself (below half the contact distance): the
+    upper layer can reach the ground only past the lower layer's free end, which lies at
+    the feed plane, so its contact with the lower layer (the paper's self-contact line)
+    has moved back to the feed plane: Fig. 2's curve 6.  None if it never does."""
+    for k in range(k5, len(frames)):
+        if (frames[k][1][closing + 1:, 1] < 0.5 * distance).any():
+            return k
+    return None
+
+
 def _loop_geometry(case: Case, frames: list, events: dict[str, int], closing: int
                    ) -> dict[str, dict[str, Any]]:
     """The closed loop's widths, height and contact at curves 5 and 6."""
@@ -110,27 +132,33 @@ def first_fold(case: Case) -> dict[str, Any]:
     widest spread before the fold closes; 5: the descending sheet reaches the ground again
     (the touchdown that closes the fold; in the paper it touches itself, which, the lower
     layer lying on the ground, is the same height to within the thickness); 4: midway in
-    time between 3 and 5; 6: the last frame, the closed loop settled (no self-contact here,
-    so the paper's self-contact line cannot slide back to the feed plane; see
-    REPRODUCTION.md).  Widths of the loop (particles 0 .. closing particle):
+    time between 3 and 5; 6: the last frame, the closed loop settled (without self-contact
+    the paper's self-contact line cannot slide back to the feed plane; see REPRODUCTION.md).
+    With self-contact (``sheet.self_contact``) 5 is the touchdown on the lower layer and 6
+    the frame where that contact has moved back to the feed plane
+    (:func:`contact_line_at_feed`; ``contact_line_at_feed`` False: never, 6 the last
+    frame).  Widths of the loop (particles 0 .. closing particle):
     ``centre`` from the midpoint of the two footprints (the fold analysis' w_f), ``feed``
     from the feed line, ``loop`` from the closing footprint, ``span`` the x extent.
     """
     summ = case.summary
     l_c = case.l_c
-    td_t = summ["folds"]["touchdown_times"]
-    td_i = summ["folds"]["touchdown_particles"]
     num = summ["parameters"]["numerics"]
     dt = float(summ["stats"]["dt"])
-    out: dict[str, Any] = {"closed": bool(td_i), "l_c": l_c,
+    out: dict[str, Any] = {"l_c": l_c,
                            "damping_rate": num["numerical_damping_rate"]
                            or num["numerical_damping"] / dt}
     traj = case.trajectory()
     times = traj.time
     frames = list(traj.frames())
-    t_close = float(td_t[0]) if td_i else math.inf
-    closing = int(td_i[0]) if td_i else None
+    t_close, closing = closing_touchdown(summ)
+    out["closed"] = closing is not None
     events, spread = _events(case, frames, times, t_close, closing)
+    pile = summ["folds"].get("pile")
+    if pile and closing is not None:  # self-contact: curve 6 is the contact line's return
+        k6 = contact_line_at_feed(frames, events["5"], closing, pile["contact_distance"])
+        out["contact_line_at_feed"] = k6 is not None
+        events["6"] = k6 if k6 is not None else len(frames) - 1
     out["events"] = {c: {"frame": k, "time": float(times[k]),
                          "fed_length_lc": fed_at(case, float(times[k])) / l_c}
                      for c, k in sorted(events.items())}
@@ -313,7 +341,11 @@ STUDY = Study(
                   "a0 = 0.05 l_c": {"numerics.spacing_lc": 0.05},
                   "k_c = 100 k_a": {"numerics.contact_stiffness_factor": 100.0},
                   "H = 12 l_c": {"feed.height_lc": 12.0},
-                  **option_variants()}},
+                  **option_variants(),
+                  # the paper's curves 5-6 with the layers touching (docs/ground.md)
+                  "self-contact, frictionless layers": {"sheet.self_contact": True},
+                  "self-contact, self_friction = 1 (as on the ground)": {
+                      "sheet.self_contact": True, "sheet.self_friction": 1.0}}},
     quick={"froude": 0.1, "spacing_lc": 0.13, "contact_stiffness_factor": 10.0,
            "youngs_moduli": [200e6, 400e6], "fed_length_lc": 10.0, "frames": 60,
            "variants": {"k_c = 20 k_a": {"numerics.contact_stiffness_factor": 20.0}}},
