@@ -19,7 +19,7 @@ from sheetfold.studies.cases import Case
 from sheetfold.studies.common import STUDY_METHOD, resolve_method, sim_base
 from sheetfold.studies.geometry import fit_geometry, height_measure_sensitivity
 from sheetfold.studies.phase import phase_brackets
-from sheetfold.studies.quasistatic import _closing, contact_line_at_feed
+from sheetfold.studies.quasistatic import closing_touchdown, contact_line_at_feed
 from sheetfold.studies.registry import STUDIES
 from sheetfold.studies.study import Context, resolve_settings
 
