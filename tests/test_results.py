@@ -97,11 +97,13 @@ TOLERANCE = {
     # up to ~1.7 % x sqrt(33 / 5) = 4.4 % over 5 folds; 10 % is about two of those
     "dynamic": 0.1, "speed-sweep": 0.1, "geometry": 0.1, "convergence": 0.1,
     "viscosity": 0.1,
+    # the same fed-sheet fold means as the speed sweep's (its clamped points are those)
+    "pinned-feed": 0.1,
     # a bisection moves by whole steps (rtol 0.2 in the quick preset) when one case flips
     "phase-diagram": 0.2,
 }
 #: absolute floor (numbers near zero: a relative change, an intercept): in their own units
-ABSOLUTE = {"convergence": 0.05, "geometry": 0.05, "viscosity": 0.05}
+ABSOLUTE = {"convergence": 0.05, "geometry": 0.05, "viscosity": 0.05, "pinned-feed": 0.05}
 
 
 def _numbers(doc: dict) -> dict[str, float]:

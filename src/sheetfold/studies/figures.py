@@ -481,3 +481,42 @@ def plot_viscosity(doc: dict[str, Any], path: Path) -> None:
     _viscosity_options(ax[1][1], doc)
     _stamp(fig, doc)
     _save(fig, path, dpi=110)
+
+
+# ----------------------------------------------------------------------------- pinned feed
+
+def plot_pinned_feed(doc: dict[str, Any], path: Path) -> None:
+    """(a) l_f against V0 per viscosity, clamped (filled, solid) and pinned (open, dashed);
+    (b) w_f and h_f against l_f, both feeds."""
+    fig, ax = _figure(10.0, 4.2, ncols=2)
+    a, b = ax[0]
+    for feed, ls, fill in (("clamped", "-", "k"), ("pinned", "--", "none")):
+        f = doc["feeds"][feed]
+        for i, cv in enumerate(f["curves"]):
+            pts = [p for p in cv["points"] if p["fold_length_lc"] is not None]
+            if not pts:
+                continue
+            mk = MARKERS[i % len(MARKERS)]
+            a.plot([p["froude"] for p in pts], [p["fold_length_lc"] for p in pts], mk, ls=ls,
+                   color="k", mfc=fill, ms=5, lw=0.9,
+                   label=f"{feed}, $\\mu/\\mu_*$ = {cv['viscosity_ratio']:g}")
+            for p in pts:
+                b.plot(p["fold_length_lc"], p["fold_width_lc"], mk, color="k", mfc=fill, ms=4)
+                b.plot(p["fold_length_lc"], p["fold_height_lc"], mk, color="0.5", mfc=fill, ms=4)
+    a.axhline(paper.CRITICAL_FOLD_LENGTH_LC, color="0.6", lw=0.6, ls=":")
+    a.set_xscale("log")
+    a.set_yscale("log")
+    _plain_log_axes(a)
+    a.set_xlabel(r"$V_0/\sqrt{gH}$")
+    a.set_ylabel("$l_f / l_c$")
+    a.set_title("(a) steady fold length (dotted: the paper's $l_{f,c}$ = 4.65 $l_c$)", fontsize=8)
+    a.legend(fontsize=6, loc="lower left")
+    x = np.linspace(0.5, 12.0, 20)
+    b.plot(x, paper.eq15(x), color=PAPER_COLOR, lw=0.8, ls="--", label="Eq. 15 (paper)")
+    b.plot(x, paper.eq14(x), color=PAPER_COLOR, lw=0.8, ls=":", label="Eq. 14 (paper)")
+    b.set_xlabel("$l_f / l_c$")
+    b.set_ylabel("$w_f / l_c$ (black), $h_f / l_c$ (grey)")
+    b.set_title("(b) fold width and height (filled: clamped, open: pinned)", fontsize=8)
+    b.legend(fontsize=6, loc="upper left")
+    _stamp(fig, doc)
+    _save(fig, path)

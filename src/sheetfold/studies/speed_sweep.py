@@ -43,18 +43,27 @@ def viscosity_scale(s: dict[str, Any]) -> float:
     return config.from_dict(speed_base(s)).derived.viscosity_scale
 
 
-def speed_sweep_cases(ctx: Context) -> list[Case]:
-    """The grid's cases (viscosity x speed), run or from the cache."""
+def grid_assigns(s: dict[str, Any], pairs: list[tuple[float, float]],
+                 extra: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The assignments of the (viscosity ratio, Froude number) pairs over
+    :func:`speed_base`, with the per-speed numerics and ``extra`` keys (a dt of its own per
+    case when ``dt_factor`` != 1)."""
     from ..sweep.spec import assign_keys
 
-    s = ctx.settings
-    assigns = [{"sheet.viscosity_ratio": float(mu), **speed_case(s, fr)}
-               for mu in s["viscosity_ratios"] for fr in s["froudes"]]
+    assigns = [{"sheet.viscosity_ratio": float(mu), **speed_case(s, fr), **(extra or {})}
+               for mu, fr in pairs]
     if s["dt_factor"] != 1:
         base = speed_base(s)
         for a in assigns:
             a["numerics.dt"] = dt_for(assign_keys(base, a), s["dt_factor"])
-    return ctx.run_cases("grid", speed_base(s), assigns)
+    return assigns
+
+
+def speed_sweep_cases(ctx: Context) -> list[Case]:
+    """The grid's cases (viscosity x speed), run or from the cache."""
+    s = ctx.settings
+    pairs = [(mu, fr) for mu in s["viscosity_ratios"] for fr in s["froudes"]]
+    return ctx.run_cases("grid", speed_base(s), grid_assigns(s, pairs))
 
 
 def _point(c: Case) -> dict[str, Any]:
