@@ -428,13 +428,19 @@ def test_summarise_run_on_a_run_folder(tmp_path):
     _check_hook_output(out, summary, lengths)
 
 
-def test_summarise_run_in_memory():
+def _steady_memory_frames():
+    """The synthetic steady sheet's frames in memory, with the kernel's touchdown log."""
     times, frames, lengths = _steady_sheet()
     t_td, i_td = fa.detect_touchdowns(times, frames, A0, LC)
     mem = io.MemoryFrames()
     for t, p in zip(times, frames):
         mem.append(t, p, np.zeros_like(p), {})
     mem.set_touchdowns(t_td, i_td)
+    return mem, lengths, t_td, i_td
+
+
+def test_summarise_run_in_memory():
+    mem, lengths, t_td, i_td = _steady_memory_frames()
     summary = _summary(i_td, t_td)
     _check_hook_output(fa.summarise_run(None, mem, summary), summary, lengths)
     # without the kernel's log on the frames, the summary's touchdowns are used
@@ -448,12 +454,7 @@ def test_summarise_run_judges_steady_with_the_runs_own_steady_folds():
 
     The synthetic sheet has 4 complete folds that agree after a different start-up fold:
     4 successive agreeing folds are there, 5 are not."""
-    times, frames, lengths = _steady_sheet()
-    t_td, i_td = fa.detect_touchdowns(times, frames, A0, LC)
-    mem = io.MemoryFrames()
-    for t, p in zip(times, frames):
-        mem.append(t, p, np.zeros_like(p), {})
-    mem.set_touchdowns(t_td, i_td)
+    mem, lengths, t_td, i_td = _steady_memory_frames()
     steady = {}
     for k in (3, 4, 5):
         summary = _summary(i_td, t_td)

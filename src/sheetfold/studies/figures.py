@@ -50,6 +50,17 @@ def _stamp(fig, doc: dict[str, Any]) -> None:
     fig.text(0.995, 0.005, text, ha="right", va="bottom", fontsize=6, color="0.45")
 
 
+def _finish(fig, doc: dict[str, Any], path: Path, a, xlabel: str, ylabel: str, title: str,
+            title_size: float = 8.0) -> None:
+    """The last panel's labels, title and legend (upper left), the stamp, and the file."""
+    a.set_xlabel(xlabel)
+    a.set_ylabel(ylabel)
+    a.set_title(title, fontsize=title_size)
+    a.legend(fontsize=6, loc="upper left")
+    _stamp(fig, doc)
+    _save(fig, path)
+
+
 def _plain_log_axes(a) -> None:
     """Log axes labelled in plain numbers, the minor ticks at 2, 3 and 5 too (a range of
     less than a decade still has labels)."""
@@ -159,12 +170,8 @@ def plot_quasistatic(doc: dict[str, Any], path: Path) -> None:
         b.plot(xx, paper.MK_HEIGHT_LC * xx, ":", color="0.4", lw=0.8)
         b.set_xlim(0, xx[-1])
         b.set_ylim(0, None)
-    b.set_xlabel("$l_c$ (mm)")
-    b.set_ylabel("$w_f$, $h_f$ (mm)")
-    b.set_title("(b) Fig. 3: fold width and height vs $l_c$", fontsize=8.5)
-    b.legend(fontsize=6, loc="upper left")
-    _stamp(fig, doc)
-    _save(fig, path)
+    _finish(fig, doc, path, b, "$l_c$ (mm)", "$w_f$, $h_f$ (mm)",
+            "(b) Fig. 3: fold width and height vs $l_c$", title_size=8.5)
 
 
 # ----------------------------------------------------------------------------- dynamic
@@ -513,10 +520,7 @@ def plot_pinned_feed(doc: dict[str, Any], path: Path) -> None:
     a.legend(fontsize=6, loc="lower left")
     x = np.linspace(0.5, 12.0, 20)
     b.plot(x, paper.eq15(x), color=PAPER_COLOR, lw=0.8, ls="--", label="Eq. 15 (paper)")
-    b.plot(x, paper.eq14(x), color=PAPER_COLOR, lw=0.8, ls=":", label="Eq. 14 (paper)")
-    b.set_xlabel("$l_f / l_c$")
-    b.set_ylabel("$w_f / l_c$ (black), $h_f / l_c$ (grey)")
-    b.set_title("(b) fold width and height (filled: clamped, open: pinned)", fontsize=8)
-    b.legend(fontsize=6, loc="upper left")
-    _stamp(fig, doc)
-    _save(fig, path)
+    x14 = np.linspace(0.5, paper.CRITICAL_FOLD_LENGTH_LC, 10)  # point contact, below l_fc
+    b.plot(x14, paper.eq14(x14), color=PAPER_COLOR, lw=0.8, ls=":", label="Eq. 14 (paper)")
+    _finish(fig, doc, path, b, "$l_f / l_c$", "$w_f / l_c$ (black), $h_f / l_c$ (grey)",
+            "(b) fold width and height (filled: clamped, open: pinned)")
