@@ -138,6 +138,37 @@ def test_self_contact_curve6_is_the_upper_layer_reaching_the_ground():
     assert closing_touchdown(summ) == (math.inf, None)
 
 
+def test_quasistatic_fold_with_self_contact_closes_as_on_the_ground(tmp_path):
+    """The paper's curves 5-6 with the layers touching (issue #11): the quick preset's slow
+    damped fold, once with the ground as the lower layer (zero thickness, the paper's and
+    Mahadevan-Keller's picture) and once with self-contact and friction between the layers
+    equal to the ground's.
+
+    With self-contact the descending sheet closes the fold on the lower layer (the pile's
+    touchdown, none on the ground), so at the closing (curve 5) the loop is the
+    zero-thickness loop lifted by one thickness h: w_f and h_f within 2 h / l_c of it
+    (measured 0.0005 and 0.0014 l_c, h / l_c = 0.0025). The upper layer then lies down on
+    the lower one back to the free end at the feed plane and reaches the ground past it
+    (curve 6, before the run ends), the layers never closer than h / 2."""
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    variants = ('quasistatic.variants={"zero thickness" = {}, "self-contact" = '
+                '{"sheet.self_contact" = true, "sheet.self_friction" = 1.0}}')
+    assert cli.main(["reproduce", "quasistatic", "--preset", "quick", "--out", str(out),
+                     "--cache", str(cache), "--quiet", "--no-figure", "--set", variants]) == 0
+    v = json.loads((out / "quasistatic.json").read_text())["variants"]
+    flat, layered = v["zero thickness"], v["self-contact"]
+    assert flat["closed"] and layered["closed"] and "contact_line_at_feed" not in flat
+    thickness_lc = 1e-4 / layered["l_c"]
+    for key in ("width_centre_lc", "height_lc"):
+        assert layered["curve5"][key] == pytest.approx(flat["curve5"][key],
+                                                       abs=2 * thickness_lc), key
+    assert layered["contact_line_at_feed"] is True
+    fed = {c: e["fed_length_lc"] for c, e in layered["events"].items()}
+    assert fed["5"] < fed["6"] < layered["fed_length_lc"] - 0.1
+    stats = json.loads((cache / "cases" / layered["id"] / "summary.json").read_text())["stats"]
+    assert stats["self_crossings"] == 0 and stats["min_self_gap"] > 0.5e-4
+
+
 def test_critical_length_with_overlapping_classes():
     lf = [3.0, 4.0, 4.8, 4.6, 5.5, 6.0]
     morph = ["point", "point", "point", "line", "line", "line"]
