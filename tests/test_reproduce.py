@@ -146,10 +146,13 @@ def test_quasistatic_fold_with_self_contact_closes_as_on_the_ground(tmp_path):
 
     With self-contact the descending sheet closes the fold on the lower layer (the pile's
     touchdown, none on the ground), so at the closing (curve 5) the loop is the
-    zero-thickness loop lifted by one thickness h: w_f and h_f within 2 h / l_c of it
-    (measured 0.0005 and 0.0014 l_c, h / l_c = 0.0025). The upper layer then lies down on
-    the lower one back to the free end at the feed plane and reaches the ground past it
-    (curve 6, before the run ends), the layers never closer than h / 2."""
+    zero-thickness loop met one thickness h higher: the closing touchdown is resolved to a
+    particle and the layer can be met one particle sooner (at the full preset it is: l_f
+    7.0 against 7.1 l_c), so l_f within a0 and w_f, h_f within a0 / 2 + 2 h (the footprint
+    midpoint moves by half the closing footprint's move; measured here: the same particle,
+    0.0005 and 0.0014 l_c; h / l_c = 0.0025, a0 = 0.13 l_c). The upper layer then lies
+    down on the lower one back to the free end at the feed plane and reaches the ground past
+    it (curve 6, before the run ends), the layers never closer than h / 2."""
     out, cache = tmp_path / "out", tmp_path / "cache"
     variants = ('quasistatic.variants={"zero thickness" = {}, "self-contact" = '
                 '{"sheet.self_contact" = true, "sheet.self_friction" = 1.0}}')
@@ -158,10 +161,11 @@ def test_quasistatic_fold_with_self_contact_closes_as_on_the_ground(tmp_path):
     v = json.loads((out / "quasistatic.json").read_text())["variants"]
     flat, layered = v["zero thickness"], v["self-contact"]
     assert flat["closed"] and layered["closed"] and "contact_line_at_feed" not in flat
-    thickness_lc = 1e-4 / layered["l_c"]
+    thickness_lc, a0_lc = 1e-4 / layered["l_c"], layered["spacing_lc"]
+    assert layered["fold_length_lc"] == pytest.approx(flat["fold_length_lc"], abs=1.01 * a0_lc)
     for key in ("width_centre_lc", "height_lc"):
-        assert layered["curve5"][key] == pytest.approx(flat["curve5"][key],
-                                                       abs=2 * thickness_lc), key
+        assert layered["curve5"][key] == pytest.approx(
+            flat["curve5"][key], abs=0.5 * a0_lc + 2 * thickness_lc), key
     assert layered["contact_line_at_feed"] is True
     fed = {c: e["fed_length_lc"] for c, e in layered["events"].items()}
     assert fed["5"] < fed["6"] < layered["fed_length_lc"] - 0.1

@@ -253,10 +253,16 @@ def _fit_comparison(fits_out: dict[str, Any]) -> list[dict[str, Any]]:
 def _variant_comparison(name: str, v: dict[str, Any]) -> dict[str, Any]:
     """A variant's first-fold w_f against the paper's, or why it has none."""
     if v.get("closed"):
+        line = ""
+        if "contact_line_at_feed" in v:  # self-contact: where curve 6 is
+            line = (f"; self-contact line at the feed plane at {v['events']['6']['fed_length_lc']:.2f}"
+                    " l_c fed" if v["contact_line_at_feed"] else
+                    "; the self-contact line never reached the feed plane: curve 6 is the last frame")
         return compare(f"variant {name}: w_f (centre, curve 6)",
                        v["curve6"]["width_centre_lc"], paper.QUASISTATIC_WIDTH_LC,
                        f"h_f {v['curve6']['height_lc']:.4f}; MK w "
-                       f"{100 * rel(v['curve6']['width_centre_lc'], paper.MK_WIDTH_LC):+.2f} %")
+                       f"{100 * rel(v['curve6']['width_centre_lc'], paper.MK_WIDTH_LC):+.2f} %"
+                       + line)
     if v.get("status") != "completed":
         return compare(f"variant {name}: w_f", None, paper.QUASISTATIC_WIDTH_LC,
                        f"case {v.get('status')} after {v.get('fed_length_lc') or 0:.2f} l_c: "
