@@ -1,7 +1,7 @@
 """The markdown tables of REPRODUCTION.md, made from the study JSONs alone
 (``sheetfold reproduce --table``): paper vs ours, the numerics and compute time of every
-study, the quasistatic study's definitions and variants, the convergence study and the
-viscosity study's rows."""
+study, the quasistatic study's definitions and variants, the convergence study, the
+viscosity study's rows and the pinned-feed study's points."""
 
 from __future__ import annotations
 
@@ -312,9 +312,30 @@ def viscosity_table(folder: Path | str = DEFAULT_OUT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pinned_feed_table(folder: Path | str = DEFAULT_OUT) -> str:
+    """The pinned-feed study: each (viscosity, speed) point's steady fold, clamped and
+    pinned, and the pinned one's relative difference."""
+    doc = _study(folder, "pinned-feed")
+    if doc is None:
+        return ""
+    lines = ["| mu/mu_* | V0/sqrt(gH) | clamped l_f | pinned l_f | pinned - clamped | "
+             "clamped w_f, h_f | pinned w_f, h_f | morphology (clamped, pinned) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        a, b, d = r["clamped"], r["pinned"], r["pinned_over_clamped_minus_1"]
+        lines.append(
+            f"| {r['viscosity_ratio']:g} | {r['froude']:g} | {_num(a['fold_length_lc'], '.3f')} | "
+            f"{_num(b['fold_length_lc'], '.3f')} | "
+            f"{'-' if d['fold_length_lc'] is None else format(100 * d['fold_length_lc'], '+.1f') + ' %'} | "
+            f"{_num(a['fold_width_lc'], '.3f')}, {_num(a['fold_height_lc'], '.3f')} | "
+            f"{_num(b['fold_width_lc'], '.3f')}, {_num(b['fold_height_lc'], '.3f')} | "
+            f"{a['morphology'] or '-'}, {b['morphology'] or '-'} |")
+    return "\n".join(lines) + "\n"
+
+
 def all_tables(folder: Path | str = DEFAULT_OUT) -> str:
     """Every table, each followed by a blank line (those of studies not run left out)."""
     tables = (comparison_table(folder), numerics_table(folder), quasistatic_table(folder),
               quasistatic_limit_table(folder), phase_table(folder), convergence_table(folder),
-              viscosity_table(folder))
+              viscosity_table(folder), pinned_feed_table(folder))
     return "".join(t + "\n" for t in tables if t)
