@@ -87,7 +87,12 @@ RESULT_KEYS = ("positions_sha256", "velocities_sha256", "energy", "touchdowns", 
 
 # --------------------------------------------------------------------------- child side
 def _case(checkout: Path, case: str, fed_length_lc: float, frames: int):
-    """(TOML path, overrides) of a case, the same text for both checkouts."""
+    """(TOML path, overrides) of a case, the same text for both checkouts ("fast:METHOD":
+    the fast case's run with another method, for bench/speed_pair.py --method)."""
+    case, _, method = case.partition(":")
+    if method:
+        path, overrides = _case(checkout, case, fed_length_lc, frames)
+        return path, overrides + [f'numerics.method="{method}"']
     if case == "reference":
         return (checkout / "examples" / "dynamic.toml",
                 [f"run.fed_length_lc={fed_length_lc}", f"run.frames={frames}",

@@ -2,6 +2,7 @@
 
     python bench/speed_pair.py --baseline DIR [--candidate .] [--repeat 3]
                                [--fast-fed-length-lc 100] [--json bench/results/speed_pair.json]
+                               [--method implicit-verlet]
 
 The ``fast`` timing job of ``bench/compare_checkouts.py`` alone (examples/steady.toml,
 ``fast``, sleeping on, ``run.until = "length"``, 1200 frames, after a warm-up in the same
@@ -10,6 +11,8 @@ checkout, so only each checkout's first run compiles), the checkouts alternating
 (baseline, candidate; then candidate, baseline). Reports the median wall and CPU seconds
 per simulated second of each and their ratio candidate / baseline, and each run's results
 (sha256 of the final state, energy, folds: the candidate's differ where its physics does).
+``--method`` times the same run with another ``numerics.method`` (e.g. implicit-verlet,
+the studies' method).
 """
 
 from __future__ import annotations
@@ -37,10 +40,14 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fast-fed-length-lc", type=float, default=100.0)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--method", default=None,
+                    help="time the same run with this numerics.method instead of fast")
     args = ap.parse_args(argv)
     checkouts = {"baseline": args.baseline.resolve(), "candidate": args.candidate.resolve()}
     args.ref_fed_length_lc, args.tiny_lc = 0.5, 0.1  # unused: plan() wants them
     job = next(j for j in cc.plan(False, args) if j["name"] == "fast")
+    if args.method:
+        job = {**job, "case": f"fast:{args.method}"}
     runs = {who: [] for who in checkouts}
     started = time.strftime("%Y-%m-%d %H:%M:%S")
     with tempfile.TemporaryDirectory(prefix="sheetfold-speed-") as tmpname:
