@@ -394,10 +394,11 @@ hook("pair", "forces, pos, vel, lo, n, fx, fy, pairs",
       inline=False)(pair_forces)
 
 
-def pair_list(forces, pairs, pos, n):
+def pair_list(forces, pairs, pos, n, moved):
     """The neighbour list of the pair module with ``LISTED`` (at most one) brought up to
     date for ``pos`` (``pairs`` itself, or a new one with more room); ``pairs`` as it is
-    without one (no code)."""
+    without one (no code).  ``moved``: a bound on every particle's displacement since the
+    last call, or inf (``pair_list.update``)."""
 
 
 def _pair_list_body(mods) -> list[str]:
@@ -406,10 +407,32 @@ def _pair_list_body(mods) -> list[str]:
         raise TypeError("a model has at most one pair module with a neighbour list")
     if not listed:
         return ["return pairs"]
-    return [f"return m{listed[0][0]}.update_list(forces[{listed[0][0]}], pairs, pos, n)"]
+    return [f"return m{listed[0][0]}.update_list(forces[{listed[0][0]}], pairs, pos, n, moved)"]
 
 
-hook("pair", "forces, pairs, pos, n", _pair_list_body, inline=False)(pair_list)
+hook("pair", "forces, pairs, pos, n, moved", _pair_list_body, inline=False)(pair_list)
+
+
+def pair_list_kept(forces, pairs, n, moved):
+    """Whether :func:`pair_list` need not be called after a step that moved every
+    particle by at most ``moved`` (the list's cheap test, inline: ``pair_list.kept``;
+    True without a list)."""
+
+
+def pairs_idle(forces, pairs, n):
+    """Whether :func:`pair_forces` would add nothing (zero forces, zero powers: the only
+    pair module's list, up to date, holds no pair), so that it need not be called."""
+
+
+def _listed_only(mods, call: str, fallback: str) -> list[str]:
+    listed = [i for i, m in mods if getattr(m, "LISTED", False)]
+    return [f"return {call.format(i=listed[0]) if listed and len(mods) == 1 else fallback}"]
+
+
+hook("pair", "forces, pairs, n, moved", lambda mods: _listed_only(
+    mods, "m{i}.list_kept(pairs, n, moved)", "True"))(pair_list_kept)
+hook("pair", "forces, pairs, n", lambda mods: _listed_only(
+    mods, "m{i}.list_empty(pairs, n)", "False"))(pairs_idle)
 
 
 # -- the ground and friction ----------------------------------------------------------------

@@ -63,6 +63,13 @@ hook("hinge", "forces", _zero_lines, inline=False)(zero_hinge_ledger)
 hook("particle", "forces", lambda mods: _zero_lines(mods, True), inline=False)(zero_particle_ledger)
 
 
+def zero_pair_ledger(forces):
+    """The pair terms' ledger tuple, zero (what ``compose.pair_forces`` returns when idle)."""
+
+
+hook("pair", "forces", _zero_lines, inline=False)(zero_pair_ledger)
+
+
 def ledger_plus(a, b):
     """Two ledger tuples added entry by entry (reassociable: see :func:`plus`)."""
 

@@ -14,12 +14,26 @@ have moved so that a pair now within D was not within R.  The criterion is rigor
 u_i the displacements since the build and any common vector U, the distance of p to the
 segment (j, j+1) changed by at most |u_p - U| + max(|u_j - U|, |u_j+1 - U|) (the
 segment's points move by convex combinations of its ends' displacements), so no pair is
-missed while every |u_i - U| <= skin / 2.  U is the middle of the displacements' bounding
-box, |u_i - U| <= half its diagonal: a sheet that moves as a whole (the hanging part at
-the feed speed over a pile at rest) counts half.  The skin is SKIN times the longest
-segment at the build.  A kernel call starts with a list not built (``ints[0] = 0``), so
-that nothing of a list outlives the call: the checkpoint holds none, and a belt that cuts
-the sheet between calls (the particles' indices shift) needs no care.
+missed while every |u_i - U| <= skin / 2.  The list keeps a bound b >= max_i |u_i - U|
+(``reals[3]``) for one U, so that most steps need no pass over the particles:
+
+* the pass (:func:`spread`): U the middle of the displacements' bounding box, |u_i - U|
+  <= half its diagonal (a sheet that moves as a whole, the hanging part at the feed speed
+  over a pile at rest, counts half); b is that, at 0 after a build;
+* a step that moved every particle by at most ``moved`` (the caller's bound, e.g. the
+  reference's ``max_i |v_i| dt``: its positions change by exactly v dt) keeps that U and
+  adds ``moved`` to b (the triangle inequality), plus the positions' round-off in that
+  step (each coordinate's update is rounded to 2^-53 of its size, at most the size at
+  the build plus the total of the bounds since: ``reals[4]``, ``reals[5]``); the pass
+  runs only where b would exceed skin / 2.  A caller that cannot bound the step (the
+  fast methods: their positions come from the stage) passes inf: the pass at every call.
+
+The skin is SKIN times the longest segment at the build.  A kernel call starts with a list
+not built (``ints[0] = 0``), so that nothing of a list outlives the call: the checkpoint
+holds none, and a belt that cuts the sheet between calls (the particles' indices shift)
+needs no care.  The build also lists the particles that have pairs (``who``): the
+evaluation's cost is that of the pairs, not of the chain (a few of a pile's particles,
+at every ~1e-7 s step of the reference method).
 """
 
 from __future__ import annotations
@@ -38,17 +52,23 @@ MARGIN = 1e-6
 
 
 class PairList(NamedTuple):
-    ints: np.ndarray  #: [built (0/1), particles at the build, pairs listed, builds so far]
-    reals: np.ndarray  #: [skin, radius R, the skin over the longest segment (SKIN)]
+    #: [built (0/1), particles at the build, pairs listed, builds so far, particles with
+    #: pairs, passes over the displacements so far]
+    ints: np.ndarray
+    #: [skin, radius R, the skin over the longest segment (SKIN), the bound b of the
+    #: displacements, the largest coordinate at the build, the bounds' total since]
+    reals: np.ndarray
     ref: np.ndarray  #: (capacity, 2): the positions at the build (rows 0 .. n-1 written)
     start: np.ndarray  #: (capacity + 1,): p's segments are seg[start[p]:start[p+1]]
     seg: np.ndarray  #: (m,) the segments, ascending for each particle
+    who: np.ndarray  #: (capacity,): the particles with segments listed, ascending
 
 
 def allocate(capacity: int) -> PairList:
     """An empty list (not built) for a state of ``capacity`` particles."""
-    return PairList(np.zeros(4, np.int64), np.array([0.0, 0.0, SKIN]), np.empty((capacity, 2)),
-                    np.empty(capacity + 1, np.int64), np.empty(8 * capacity + 16, np.int64))
+    return PairList(np.zeros(6, np.int64), np.array([0.0, 0.0, SKIN, 0.0, 0.0, 0.0]),
+                    np.empty((capacity, 2)), np.empty(capacity + 1, np.int64),
+                    np.empty(8 * capacity + 16, np.int64), np.empty(capacity, np.int64))
 
 
 # -- the spatial hash (the build's broad phase) ------------------------------------------
@@ -104,15 +124,17 @@ def closest(pos, p, j):
 # -- the build -----------------------------------------------------------------------------
 
 @njit(cache=True, error_model="numpy")
-def build(pos, n, radius, start, seg):
+def build(pos, n, radius, start, seg, who):
     """The pairs within ``radius`` into ``start`` (rows 0 .. n) and ``seg`` (as many as
-    fit); returns how many there are (more than ``len(seg)``: call again with room).  A
+    fit), the particles that have any into ``who``; returns (how many pairs there are:
+    more than ``len(seg)``, call again with room; how many particles have any).  A
     segment is found from its lower end in the 3 x 3 cells of side L_max + radius round p."""
     head, nxt, cells = grid(pos, n, longest(pos, n) + radius)
     size = head.shape[0]
     r2 = radius * radius
     row = np.empty(16, np.int64)
     count = 0
+    having = 0
     for p in range(n):
         start[p] = count
         m = 0
@@ -130,12 +152,15 @@ def build(pos, n, radius, start, seg):
                         m += 1
                     j = nxt[j]
         _sort(row, m)
+        if m > 0:
+            who[having] = p
+            having += 1
         for i in range(m):
             if count < seg.shape[0]:
                 seg[count] = row[i]
             count += 1
     start[n] = count
-    return count
+    return count, having
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -152,14 +177,15 @@ def _sort(row, m):
 
 @njit(cache=True, error_model="numpy")
 def fresh(pos, n, radius):
-    """The pairs within ``radius`` now, as (start, seg) of their own."""
+    """The pairs within ``radius`` now, as (start, seg, who[:having]) of their own."""
     start = np.empty(n + 1, np.int64)
     seg = np.empty(8 * n + 16, np.int64)
-    count = build(pos, n, radius, start, seg)
+    who = np.empty(n, np.int64)
+    count, having = build(pos, n, radius, start, seg, who)
     if count > seg.shape[0]:
         seg = np.empty(count, np.int64)
-        build(pos, n, radius, start, seg)
-    return start, seg
+        build(pos, n, radius, start, seg, who)
+    return start, seg, who[:having]
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,25 +204,75 @@ def spread(pos, ref, n):
     return 0.5 * math.sqrt((hi_x - lo_x) ** 2 + (hi_y - lo_y) ** 2)
 
 
-@njit(cache=True, error_model="numpy")
-def update(pairs, pos, n, d):
-    """The list for contact distance ``d`` at ``pos``: as it is while it holds every pair
-    within d, else rebuilt (a new one where the pairs outgrow its room)."""
+#: the positions' round-off per coordinate and update, of the coordinate's size (a bound:
+#: the update x + v dt is one rounding, two without a fused multiply-add, whose second is
+#: of v dt and so within MARGIN of ``moved``)
+ROUND_OFF = 2.0 ** -53
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def kept(pairs, n, moved):
+    """Whether the list holds every pair within its d after a step that moved every
+    particle by at most ``moved``, known without a pass (the module's docstring): the
+    step's bound is booked.  Inline (a kernel's step calls it; only where it is False
+    need the kernel call :func:`update`).  A False leaves the bound unknown (inf) until
+    the pass or a build: a later call for the same step may give ``moved`` 0."""
     ints, reals = pairs.ints, pairs.reals
-    if ints[0] == 1 and ints[1] == n and \
-            spread(pos, pairs.ref, n) <= 0.5 * reals[0] * (1.0 - MARGIN):
+    if ints[0] != 1 or ints[1] != n:
+        return False
+    # the round-off of both coordinates, each at most the largest at the build plus the
+    # displacement since, which is at most the total of the bounds (reals[5])
+    reals[5] += moved
+    step = moved + math.sqrt(2.0) * ROUND_OFF * (reals[4] + reals[5])
+    reals[5] += step - moved
+    if reals[3] + step <= 0.5 * reals[0] * (1.0 - MARGIN):
+        reals[3] += step
+        return True
+    reals[3] = np.inf
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def update(pairs, pos, n, d, moved=np.inf):
+    """The list for contact distance ``d`` at ``pos``: as it is while it holds every pair
+    within d, else rebuilt (a new one where the pairs outgrow its room).  ``moved``: a
+    bound on every particle's displacement since the last call, or inf (the module's
+    docstring: the list then makes its pass over the displacements)."""
+    ints, reals = pairs.ints, pairs.reals
+    if kept(pairs, n, moved):
         return pairs
+    if ints[0] == 1 and ints[1] == n:
+        ints[5] += 1  # a diagnostic, as the builds
+        b = spread(pos, pairs.ref, n)
+        if b <= 0.5 * reals[0] * (1.0 - MARGIN):
+            reals[3] = b
+            return pairs
     skin = reals[2] * longest(pos, n)
     radius = d + skin
-    count = build(pos, n, radius, pairs.start, pairs.seg)
+    count, having = build(pos, n, radius, pairs.start, pairs.seg, pairs.who)
     if count > pairs.seg.shape[0]:
-        pairs = PairList(ints, reals, pairs.ref, pairs.start, np.empty(2 * count, np.int64))
-        build(pos, n, radius, pairs.start, pairs.seg)
+        pairs = PairList(ints, reals, pairs.ref, pairs.start, np.empty(2 * count, np.int64),
+                         pairs.who)
+        build(pos, n, radius, pairs.start, pairs.seg, pairs.who)
     pairs.ref[:n] = pos[:n]
     ints[0] = 1
     ints[1] = n
     ints[2] = count
     ints[3] += 1  # a diagnostic (bench/self_contact.py counts the builds)
+    ints[4] = having
     reals[0] = skin
     reals[1] = radius
+    reals[3] = 0.0
+    reals[4] = largest(pos, n)
+    reals[5] = 0.0
     return pairs
+
+
+
+@njit(cache=True, error_model="numpy")
+def largest(pos, n):
+    """The largest |coordinate| of particles 0 .. n-1."""
+    most = 0.0
+    for i in range(n):
+        most = max(most, abs(pos[i, 0]), abs(pos[i, 1]))
+    return most

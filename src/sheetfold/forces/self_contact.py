@@ -173,15 +173,16 @@ def _counted(pos, p, j, n, d2):
 
 
 @njit(cache=True, error_model="numpy")
-def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, apply):
-    """The listed pairs (particle p, segment seg[start[p]:start[p+1]]) in order, p then j
-    ascending: those of an all-pairs search, in its order (:func:`all_pairs_forces`).
+def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, apply):
+    """The listed pairs (particle p of ``who``, segment seg[start[p]:start[p+1]]) in
+    order, p then j ascending: those of an all-pairs search, in its order
+    (:func:`all_pairs_forces`); only the particles with pairs are visited (``who``).
     With ``apply``, each counted contact's force is added to fx, fy (rows lo .. n-1); else
     only the stored energy is summed.  Returns (stored energy, dashpot, friction power)."""
     out = np.zeros(3)  # stored, dashpot, friction
     d2max = k.d * k.d
     d2far = d2max * (1.0 + FAR_MARGIN)
-    for p in range(n):
+    for p in who:
         for i in range(start[p], start[p + 1]):
             j = seg[i]
             if (p >= lo or j + 1 >= lo) and _box_distance2(pos, p, j) < d2far:
@@ -269,16 +270,31 @@ def forces(k, pos, vel, lo, n, fx, fy):
     not), on the pairs within D now; returns the ledger powers (dashpot, friction)."""
     if n < 4:
         return 0.0, 0.0
-    start, seg = pair_list.fresh(pos, n, k.d)
-    return _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, True)[1:]
+    start, seg, who = pair_list.fresh(pos, n, k.d)
+    return _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, True)[1:]
 
 
 @njit(cache=True, error_model="numpy")
-def update_list(k, pairs, pos, n):
-    """The pair hook's neighbour list (:mod:`.pair_list`) brought up to date for ``pos``."""
+def update_list(k, pairs, pos, n, moved=np.inf):
+    """The pair hook's neighbour list (:mod:`.pair_list`) brought up to date for ``pos``;
+    ``moved``: a bound on every particle's displacement since the last call, or inf."""
     if n < 4:
         return pairs
-    return pair_list.update(pairs, pos, n, k.d)
+    return pair_list.update(pairs, pos, n, k.d, moved)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def list_kept(pairs, n, moved):
+    """Whether the list needs no :func:`update_list` after a step that moved every
+    particle by at most ``moved`` (``pair_list.kept``: inline, a kernel's step tests it)."""
+    return n < 4 or pair_list.kept(pairs, n, moved)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def list_empty(pairs, n):
+    """Whether the list, up to date, holds no pair: :func:`listed_forces` would add
+    nothing and return zero powers, so a kernel's step need not call it."""
+    return n < 4 or pairs.ints[2] == 0
 
 
 @njit(cache=True, error_model="numpy")
@@ -287,7 +303,8 @@ def listed_forces(k, pairs, pos, vel, lo, n, fx, fy):
     it hold every pair within D), bit for bit :func:`forces`."""
     if n < 4:
         return 0.0, 0.0
-    return _evaluate(k, pos, vel, lo, n, fx, fy, pairs.start, pairs.seg, True)[1:]
+    return _evaluate(k, pos, vel, lo, n, fx, fy, pairs.start, pairs.seg,
+                     pairs.who[:pairs.ints[4]], True)[1:]
 
 
 @njit(cache=True, error_model="numpy")
@@ -295,8 +312,8 @@ def energy(k, pos, n):
     if n < 4:
         return 0.0
     empty = np.zeros(0)
-    start, seg = pair_list.fresh(pos, n, k.d)
-    return _evaluate(k, pos, pos, 0, n, empty, empty, start, seg, False)[0]
+    start, seg, who = pair_list.fresh(pos, n, k.d)
+    return _evaluate(k, pos, pos, 0, n, empty, empty, start, seg, who, False)[0]
 
 
 # -- what a run reports -------------------------------------------------------------------

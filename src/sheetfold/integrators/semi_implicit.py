@@ -105,15 +105,18 @@ N_ROWS = 6  # without the pair rows (for internal_forces)
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def _pairs(s, forces, awake, n, pairs):
     """The pair terms' forces on particles awake .. n-1 into rows W_PAIR_X, W_PAIR_Y (no
-    code at all for a model without pair terms); returns their ledger tuple (powers) and
-    the neighbour list ``pairs`` (``forces.pair_list``: it may be a new one)."""
+    code at all for a model without pair terms), with the neighbour list ``pairs``
+    (``forces.pair_list``) up to date; returns their ledger tuple (powers)."""
     if fc.has_pairs(forces):
         for i in range(awake, n):
             s.work[W_PAIR_X, i] = 0.0
             s.work[W_PAIR_Y, i] = 0.0
-    pairs = fc.pair_list(forces, pairs, s.pos, n)
+    # at a ~1e-7 s step the call costs about as much as the step (bench/self_contact.py):
+    # made only where the list holds a pair
+    if fc.pairs_idle(forces, pairs, n):
+        return ledger.zero_pair_ledger(forces)
     return fc.pair_forces(forces, s.pos, s.vel, awake, n, s.work[W_PAIR_X], s.work[W_PAIR_Y],
-                          pairs), pairs
+                          pairs)
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
@@ -204,8 +207,9 @@ def _move(s, c, forces, awake, n, u):
     (moving at u along x) and friction.
 
     Returns the step's (numerical damping, friction, ground dashpot, boundary work,
-    particle-force ledger tuple) and the number of particles whose landing is due at the
-    start of the next step.
+    particle-force ledger tuple), the number of particles whose landing is due at the
+    start of the next step and, with pair terms, the largest |v|^2 of those moved (each
+    moved by exactly v dt: the neighbour list's bound, ``pair_list.update``).
     """
     w = s.work
     dt = c.dt
@@ -218,6 +222,7 @@ def _move(s, c, forces, awake, n, u):
     d_part = ledger.zero_particle_ledger(forces)
     landings = 0
     f_fric = 0.0  # the friction forces' sum
+    fastest = 0.0
     # particle i's internal force is res[i] - res[i-1]; the sheet's direction there is
     # the sum of its segments' unit vectors (for the particle forces that need it)
     prev_x, prev_y = _resultant(w, awake - 1) if awake > 0 else (0.0, 0.0)
@@ -246,10 +251,13 @@ def _move(s, c, forces, awake, n, u):
         d_part = ledger.ledger_plus(d_part, f)
         landings += lands
         f_fric = ledger.plus(f_fric, ff)
+        if fc.has_pairs(forces):  # (a compile-time constant)
+            # (here, not in a loop of its own: that cost ~2 us a step more, measured)
+            fastest = larger(fastest, s.vel[i, 0] * s.vel[i, 0] + s.vel[i, 1] * s.vel[i, 1])
     # on a belt (u != 0) friction's lab-frame work -d_fric is the belt's work u F dt plus
     # what it dissipates relative to the belt: book them apart (exact zeros for u = 0)
     belt_work = u * f_fric * dt
-    return d_num, d_fric + belt_work, d_cont, w_bound + belt_work, d_part, landings
+    return d_num, d_fric + belt_work, d_cont, w_bound + belt_work, d_part, landings, fastest
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
@@ -277,6 +285,7 @@ def advance(s, c, forces, nsteps, sleep=None, pairs=None):
         raise ValueError("positions and velocities must be (capacity, 2)")
     gap = int(c.touch_gap)
     landing_due = True  # the state is new to this call: look for landings at once
+    moved = np.inf  # the largest displacement in the last step (none yet in this call)
     for _ in range(nsteps):
         n = s.counts[C_N]
         t = s.acc[0]
@@ -289,11 +298,17 @@ def advance(s, c, forces, nsteps, sleep=None, pairs=None):
             awake = s.counts[C_ASLEEP]
         d_seg, d_hinge, max_angle = _resultants(s.pos, s.vel, n, forces, w, s.history, dt,
                                                 awake)
-        d_pair, pairs = _pairs(s, forces, awake, n, pairs)
+        # the list's call only where its inline test cannot keep it (most steps need no
+        # call: a call and the list's reference counts cost about as much as the step)
+        if not fc.pair_list_kept(forces, pairs, n, moved):
+            pairs = fc.pair_list(forces, pairs, s.pos, n, 0.0)  # (the test booked the step)
+        d_pair = _pairs(s, forces, awake, n, pairs)
         if fc.has_ground(forces) and landing_due:
             _landings(s, awake, n, t, gap)
-        d_num, d_fric, d_cont, w_bound, d_part, landings = _move(s, c, forces, awake, n, u)
+        d_num, d_fric, d_cont, w_bound, d_part, landings, fastest = _move(s, c, forces, awake,
+                                                                          n, u)
         landing_due = landings > 0
+        moved = max(np.sqrt(fastest), abs(u)) * dt  # the asleep ones are carried at u
         book(s, max_angle, d_num, w_bound)
         ledger.book(s, forces, (d_seg, d_hinge, d_part, (d_cont,), (d_fric,), d_pair),
                 (dt, dt, 1.0, 1.0, 1.0, dt))

@@ -180,7 +180,7 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
                     rows[i, 4 + d] = s.pos[i, d]
         if after:
             vel = rows[:, 2:4]
-    pairs = fc.pair_list(forces, pairs, s.pos, n)
+    pairs = fc.pair_list(forces, pairs, s.pos, n, math.inf)  # the stage moved them: no bound
     powers = fc.pair_forces(forces, s.pos, vel, awake, n, rows[:, 0], rows[:, 1], pairs)
     if fc.has_pairs(forces):
         for i in range(awake, n):
