@@ -174,6 +174,30 @@ def test_listed_forces_are_the_all_pairs_search_to_round_off(mu, lo):
     assert _within(moved, n, k.d) - _within(pos, n, k.d)  # the kept list had new contacts
 
 
+def test_the_displacement_bound_keeps_the_list_without_its_pass_until_half_the_skin():
+    # A step that bounds every particle's displacement (the reference's max |v| dt) keeps
+    # the list without the pass over the displacements while the bounds' sum stays below
+    # half the skin; the third move of 0.2 skin (sum 0.6 skin > 0.5 skin) must make the
+    # pass.  Every particle moves by exactly its bound, in a random direction (no common
+    # motion, which only the pass would see), and the kept list holds every pair then
+    # within D (brute force).
+    pos, _, k = _random_contacts(4)
+    n = len(pos)
+    pairs = pair_list.update(pair_list.allocate(n), pos, n, k.d, np.inf)
+    skin = pairs.reals[0]
+    rng = np.random.default_rng(1)
+    at = pos.copy()
+    for move, passes in ((1, 0), (2, 0), (3, 1)):
+        angle = rng.uniform(0.0, 2.0 * np.pi, n)
+        at = at + 0.2 * skin * np.column_stack([np.cos(angle), np.sin(angle)])
+        pairs = pair_list.update(pairs, at, n, k.d, 0.2 * skin)
+        assert pairs.ints[5] == passes, move  # the passes so far
+        if pairs.ints[3] == 1:  # not rebuilt
+            assert _within(at, n, k.d) <= _listed(pairs, n)
+    assert pairs.ints[3] == 1 or pairs.reals[3] == 0.0  # kept by the pass or rebuilt
+    assert _within(at, n, k.d) - _within(pos, n, k.d)  # the contacts changed
+
+
 @pytest.mark.parametrize("method", ["reference", "fast"])
 def test_a_run_is_the_same_whether_the_list_is_kept_or_rebuilt_at_every_step(method,
                                                                               monkeypatch):
