@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 ACTS_ON = "pair"
@@ -39,6 +40,12 @@ def modes(k, setup):
 
 @njit(cache=True)
 def forces(k, pos, vel, lo, n, fx, fy):
+    return split_forces(k, pos, vel, lo, n, fx, fy, np.zeros((n, 2)))
+
+
+@njit(cache=True)
+def split_forces(k, pos, vel, lo, n, fx, fy, parts):
+    """The forces, the dashpot's part also into ``parts`` (x, y: its ledger entry's)."""
     dx = pos[k.j, 0] - pos[k.i, 0]
     dy = pos[k.j, 1] - pos[k.i, 1]
     length = math.sqrt(dx * dx + dy * dy)
@@ -49,6 +56,9 @@ def forces(k, pos, vel, lo, n, fx, fy):
     fy[k.i] += t * ey
     fx[k.j] -= t * ex
     fy[k.j] -= t * ey
+    for i, sign in ((k.i, 1.0), (k.j, -1.0)):
+        parts[i, 0] += sign * k.c * rate * ex
+        parts[i, 1] += sign * k.c * rate * ey
     return k.c * rate * rate
 
 

@@ -86,12 +86,17 @@ class Model:
         """Whether a module acts on pairs of the sheet's segments (self-contact)."""
         return any(m.ACTS_ON == "pair" for m in self.modules)
 
-    def pair_list(self, capacity: int):
-        """The empty neighbour list a kernel call starts with (``forces.pair_list``), or
-        None for a model without a pair module that keeps one (its kernels hold no code
-        for it)."""
+    @property
+    def pair_entries(self) -> int:
+        """The pair modules' ledger entries (``compose.pair_split_forces`` splits each)."""
+        return sum(len(m.LEDGER) for m in self.modules if m.ACTS_ON == "pair")
+
+    def pair_list(self, capacity: int, skin: float | None = None):
+        """The empty neighbour list a kernel call starts with (``forces.pair_list``; its
+        skin over the longest segment, None: ``pair_list.SKIN``), or None for a model
+        without a pair module that keeps one (its kernels hold no code for it)."""
         if any(getattr(m, "LISTED", False) for m in self.modules):
-            return pair_list.allocate(capacity)
+            return pair_list.allocate(capacity, skin)
         return None
 
     @property

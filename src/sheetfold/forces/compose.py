@@ -394,6 +394,31 @@ hook("pair", "forces, pos, vel, lo, n, fx, fy, pairs",
       inline=False)(pair_forces)
 
 
+def pair_split_forces(forces, pos, vel, lo, n, fx, fy, parts, pairs):
+    """:func:`pair_forces`, each ledger entry's part of the forces also added to ``parts``
+    (capacity, 2 per entry of the pair modules' ledger tuple, in its order: x, y), for an
+    integrator that books their work itself (``split_forces``/``listed_split_forces``)."""
+
+
+def _split_lines(mods) -> list[str]:
+    lines, column = [], 0
+    for i, m in mods:
+        name = "listed_split_forces" if getattr(m, "LISTED", False) else "split_forces"
+        if not hasattr(m, name):
+            raise TypeError(f"pair module {m.__name__} has no {name} (the fast methods "
+                            "book its ledger entries from it)")
+        given = "pairs, " if name.startswith("listed") else ""
+        width = 2 * len(m.LEDGER)
+        lines.append(f"m{i}.{name}(forces[{i}], {given}pos, vel, lo, n, fx, fy, "
+                     f"parts[:, {column}:{column + width}])")
+        column += width
+    return lines + ["return None"]
+
+
+hook("pair", "forces, pos, vel, lo, n, fx, fy, parts, pairs", _split_lines,
+     inline=False)(pair_split_forces)
+
+
 def pair_list(forces, pairs, pos, n, moved):
     """The neighbour list of the pair module with ``LISTED`` (at most one) brought up to
     date for ``pos`` (``pairs`` itself, or a new one with more room); ``pairs`` as it is

@@ -70,6 +70,15 @@ def zero_pair_ledger(forces):
 hook("pair", "forces", _zero_lines, inline=False)(zero_pair_ledger)
 
 
+def pair_ledger_of(forces, sums):
+    """The pair terms' ledger tuple of the array ``sums`` (one entry each, in order)."""
+
+
+hook("pair", "forces, sums", lambda mods: [
+    f"return ({''.join(f'sums[{e}], ' for e in range(sum(len(m.LEDGER) for _, m in mods)))})"],
+     inline=False)(pair_ledger_of)
+
+
 def ledger_plus(a, b):
     """Two ledger tuples added entry by entry (reassociable: see :func:`plus`)."""
 

@@ -46,6 +46,10 @@ from numba import njit
 
 #: the skin over the longest segment (bench/self_contact.py, docs/ground.md)
 SKIN = 0.5
+#: the reference method's skin, of SKIN: its ~1e-7 s steps move a particle ~1e-7 m, so a
+#: skin of 0.05 segments (0.2 mm for the paper's sheet) lasts thousands of steps, and
+#: lists fewer of a pile's pairs that are not in contact (docs/ground.md "Self-contact")
+REFERENCE_SKIN = 0.1
 #: the rebuild's margin against round-off in the criterion (of the skin; the positions'
 #: round-off is ~1e-16 m, the skin ~1e-3 m)
 MARGIN = 1e-6
@@ -64,9 +68,11 @@ class PairList(NamedTuple):
     who: np.ndarray  #: (capacity,): the particles with segments listed, ascending
 
 
-def allocate(capacity: int) -> PairList:
-    """An empty list (not built) for a state of ``capacity`` particles."""
-    return PairList(np.zeros(6, np.int64), np.array([0.0, 0.0, SKIN, 0.0, 0.0, 0.0]),
+def allocate(capacity: int, skin: float | None = None) -> PairList:
+    """An empty list (not built) for a state of ``capacity`` particles; ``skin``: over
+    the longest segment (None: SKIN)."""
+    skin = SKIN if skin is None else skin
+    return PairList(np.zeros(6, np.int64), np.array([0.0, 0.0, skin, 0.0, 0.0, 0.0]),
                     np.empty((capacity, 2)), np.empty(capacity + 1, np.int64),
                     np.empty(8 * capacity + 16, np.int64), np.empty(capacity, np.int64))
 

@@ -173,12 +173,13 @@ def _counted(pos, p, j, n, d2):
 
 
 @njit(cache=True, error_model="numpy")
-def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, apply):
+def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, apply, parts):
     """The listed pairs (particle p of ``who``, segment seg[start[p]:start[p+1]]) in
     order, p then j ascending: those of an all-pairs search, in its order
     (:func:`all_pairs_forces`); only the particles with pairs are visited (``who``).
-    With ``apply``, each counted contact's force is added to fx, fy (rows lo .. n-1); else
-    only the stored energy is summed.  Returns (stored energy, dashpot, friction power)."""
+    With ``apply``, each counted contact's force is added to fx, fy (rows lo .. n-1), and
+    its dashpot and friction parts to ``parts`` (:func:`split_forces`; nothing where it
+    has no rows); else only the stored energy is summed.  Returns (stored energy, dashpot, friction power)."""
     out = np.zeros(3)  # stored, dashpot, friction
     d2max = k.d * k.d
     d2far = d2max * (1.0 + FAR_MARGIN)
@@ -186,7 +187,7 @@ def _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, apply):
         for i in range(start[p], start[p + 1]):
             j = seg[i]
             if (p >= lo or j + 1 >= lo) and _box_distance2(pos, p, j) < d2far:
-                _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out)
+                _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out, parts)
     return out[0], out[1], out[2]
 
 
@@ -217,25 +218,26 @@ def all_pairs_forces(k, pos, vel, lo, n, fx, fy):
     for p in range(n):
         for j in range(n - 1):
             if j != p and j != p - 1 and (p >= lo or j + 1 >= lo):
-                _pair(k, pos, vel, p, j, n, lo, fx, fy, True, d2max, out)
+                _pair(k, pos, vel, p, j, n, lo, fx, fy, True, d2max, out, pos[:0])
     return out[1], out[2]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out):
+def _pair(k, pos, vel, p, j, n, lo, fx, fy, apply, d2max, out, parts):
     """The contact of p with segment j, if there is one and it counts: added to ``out``."""
     t, rx, ry, d2 = _closest(pos, p, j)
     if d2 < d2max and d2 > 0.0 and _counted(pos, p, j, n, d2):
-        e, a, b = _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply)
+        e, a, b = _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply, parts)
         out[0] += e
         out[1] += a
         out[2] += b
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply):
-    """One contact's force (onto p, and minus it onto the segment's ends as 1 - t, t);
-    returns (spring energy, dashpot power, friction power dissipated)."""
+def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply, parts):
+    """One contact's force (onto p, and minus it onto the segment's ends as 1 - t, t),
+    its dashpot and friction parts likewise into ``parts`` where it has rows; returns
+    (spring energy, dashpot power, friction power dissipated)."""
     d = math.sqrt(d2)
     nx, ny = rx / d, ry / d
     overlap = k.d - d
@@ -251,6 +253,19 @@ def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply):
     f_t = min(max(-k.c_t * v_t, -bound), bound)
     gx = f_n * nx - f_t * ny
     gy = f_n * ny + f_t * nx
+    _share(fx, fy, p, j, t, lo, gx, gy)
+    if parts.shape[0] > 0:  # the dashpot's part (f_n - spring) n, friction's f_t (-n_y, n_x)
+        _share(parts[:, 0], parts[:, 1], p, j, t, lo, (f_n - spring) * nx,
+               (f_n - spring) * ny)
+        _share(parts[:, 2], parts[:, 3], p, j, t, lo, -f_t * ny, f_t * nx)
+    # the powers the dashpot part (f_n - spring) and friction take out
+    return 0.5 * spring * overlap, -(f_n - spring) * v_n, -f_t * v_t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _share(fx, fy, p, j, t, lo, gx, gy):
+    """A contact's force g onto p, and -g onto the segment (j, j+1) as 1 - t and t (rows
+    lo .. only)."""
     if p >= lo:
         fx[p] += gx
         fy[p] += gy
@@ -260,8 +275,6 @@ def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply):
     if j + 1 >= lo:
         fx[j + 1] -= t * gx
         fy[j + 1] -= t * gy
-    # the powers the dashpot part (f_n - spring) and friction take out
-    return 0.5 * spring * overlap, -(f_n - spring) * v_n, -f_t * v_t
 
 
 @njit(cache=True, error_model="numpy")
@@ -271,7 +284,7 @@ def forces(k, pos, vel, lo, n, fx, fy):
     if n < 4:
         return 0.0, 0.0
     start, seg, who = pair_list.fresh(pos, n, k.d)
-    return _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, True)[1:]
+    return _evaluate(k, pos, vel, lo, n, fx, fy, start, seg, who, True, pos[:0])[1:]
 
 
 @njit(cache=True, error_model="numpy")
@@ -304,7 +317,19 @@ def listed_forces(k, pairs, pos, vel, lo, n, fx, fy):
     if n < 4:
         return 0.0, 0.0
     return _evaluate(k, pos, vel, lo, n, fx, fy, pairs.start, pairs.seg,
-                     pairs.who[:pairs.ints[4]], True)[1:]
+                     pairs.who[:pairs.ints[4]], True, pos[:0])[1:]  # no parts: pos[:0]
+
+
+@njit(cache=True, error_model="numpy")
+def listed_split_forces(k, pairs, pos, vel, lo, n, fx, fy, parts):
+    """:func:`listed_forces` (the same forces, bit for bit), each contact's dashpot and
+    friction parts also added to ``parts`` (capacity, 4: dashpot x, y, friction x, y),
+    for an integrator that books each part's work at the velocities its kick gives (the
+    energy a kick changes is exactly J . (v- + v+) / 2: docs/ground.md "Self-contact")."""
+    if n < 4:
+        return
+    _evaluate(k, pos, vel, lo, n, fx, fy, pairs.start, pairs.seg, pairs.who[:pairs.ints[4]],
+              True, parts)
 
 
 @njit(cache=True, error_model="numpy")
@@ -313,7 +338,7 @@ def energy(k, pos, n):
         return 0.0
     empty = np.zeros(0)
     start, seg, who = pair_list.fresh(pos, n, k.d)
-    return _evaluate(k, pos, pos, 0, n, empty, empty, start, seg, who, False)[0]
+    return _evaluate(k, pos, pos, 0, n, empty, empty, start, seg, who, False, pos[:0])[0]
 
 
 # -- what a run reports -------------------------------------------------------------------

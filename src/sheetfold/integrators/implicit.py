@@ -435,7 +435,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
     ``scr`` (capacity, N_SCRATCH), ``bw`` (N_BENDING_ROWS, capacity) and ``pair_rows``
-    (capacity or 0 without pair terms, 6) are scratch; ``sleep``: None or True; ``pairs``:
+    (capacity or 0 without pair terms, 8 + 2 per pair ledger entry) are scratch; ``sleep``: None or True; ``pairs``:
     the pair modules' neighbour list (``forces.pair_list``, not built; None without).
     Returns FULL, before a step, when a fed particle might not fit, exactly like the
     reference kernel.
@@ -496,7 +496,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
         d_pair2, w_pair, pairs = pair_kick(s, forces, awake, n, dt, m, pair_rows, _SECOND_KICK,
                                            scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1], pairs)
         w_bound += w_pair
-        d_pair = ledger.ledger_mean(d_pair, d_pair2)
+        d_pair = ledger.ledger_add(d_pair, d_pair2)  # energies (pair_kick)
         # 5. second bending kick (midpoint: velocity Verlet)
         if split:
             d_bend2, _ = _bending(s.pos, s.vel, n, forces, bw, awake, _GEOMETRY_KNOWN, s.history)
@@ -504,7 +504,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
             d_bend = ledger.ledger_mean(d_bend, d_bend2)
         book(s, max_angle, d_num - err, w_bound)
         ledger.book(s, forces, (segment_ledger, d_bend, d_part, (d_cont,), (d_fric,), d_pair),
-                (1.0, dt, 1.0, 1.0, 1.0, dt))
+                (1.0, dt, 1.0, 1.0, 1.0, 1.0))
         n_last, awake_last = n, awake
         finish_step(s, c, forces, t, v_feed, sleep, lo, u)  # _finish moved the fixed end
     return OK
@@ -560,7 +560,7 @@ class _ImplicitBase(Method):
         pairs = model.pair_list(cap)
         return kernel_for(advance, model)(state, c, model.forces, nsteps, cls.scheme, e,
                        np.empty((cap, N_SCRATCH)), np.empty((N_BENDING_ROWS, cap)), sleep_arg(c),
-                       np.empty((cap if model.has_pairs else 0, 6)),
+                       np.empty((cap if model.has_pairs else 0, 8 + 2 * model.pair_entries)),
                        *(() if pairs is None else (pairs,)))
 
     @staticmethod

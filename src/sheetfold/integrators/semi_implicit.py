@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..forces import compose as fc
-from ..forces import ledger
+from ..forces import ledger, pair_list
 from ..model import Model
 from ..state import C_ASLEEP, C_N, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
@@ -326,6 +326,7 @@ class SemiImplicitEuler(Method):
 
     @staticmethod
     def advance(state, c, model: Model, nsteps: int) -> int:
-        pairs = model.pair_list(len(state.pos))  # an argument only for a model that keeps one
+        # an argument only for a model that keeps one; its skin the reference's
+        pairs = model.pair_list(len(state.pos), pair_list.SKIN * pair_list.REFERENCE_SKIN)
         return kernel_for(advance, model)(state, c, model.forces, nsteps, sleep_arg(c),
                                           *(() if pairs is None else (pairs,)))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import numpy as np
 from numba import njit, types
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import intrinsic
@@ -17,6 +18,7 @@ from numba.extending import intrinsic
 from .. import feeding
 from ..forces import bending
 from ..forces import compose as fc
+from ..forces import ledger
 from ..state import (A_D_NUMERICAL, A_FED, A_MAX_ANGLE, A_TIME, A_W_BOUNDARY, C_REMOVED,
                      C_STEPS, C_TOP_LANDED, C_TOUCHDOWNS, HELD_X, HELD_Y, LANDED)
 from . import sleeping
@@ -159,20 +161,33 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
     stage's right-hand side (``impulse``, (capacity, 2)) where ``into_stage`` (the
     midpoint scheme: its contact and friction then see it), else onto its velocity; the
     others get half kicks (dt/2) F round the stage: before it (``after`` False) with F at
-    the step's start, whose x it keeps in ``rows`` (capacity, 6: F, v, x), and after it
+    the step's start, whose x it keeps in ``rows`` (capacity, 8 + 2 per ledger entry: F,
+    v, x, the entries' parts of F, a staged particle's start velocity), and after it
     with F(x', (x' - x) / dt), the step's mean velocity (a layer at rest then ends its
     steps at rest).  Explicit, so the pair stiffness bounds dt (forces/self_contact.py).
     ``pairs``: the pair modules' neighbour list (``forces.pair_list``; None without).
-    Returns (the ledger powers, the constraint work on held components, the neighbour
-    list: it may be a new one).  A model without pair terms gets no code here at all (a
-    compile-time constant).
+
+    The ledger: a kick of impulse J changes a particle's kinetic energy by exactly
+    J . (v- + v+) / 2, so each ledger entry's part of the force (the dashpot's, friction's:
+    ``compose.pair_split_forces``) is booked as its impulse times that mean velocity (the
+    stage books its forces at its mean velocity the same way); a kick the stage takes is
+    booked by the second call, at the stage's (v_start + v_end) / 2.  Returns (the ledger
+    tuple: energies, J; the constraint work on held components; the neighbour list: it
+    may be a new one).  A model without pair terms gets no code here but the ledger's
+    empty tuple (a compile-time constant).
     """
     w_bound = 0.0
     vel = s.vel
+    width = rows.shape[1] - 8  # the ledger entries' parts: x and y each
+    sums = np.zeros(width // 2)
     if fc.has_pairs(forces):
+        if after:  # the staged kicks, before their rows are overwritten
+            _staged_work(s, awake, n, dt, rows, kappa, into_stage, sums, width)
         for i in range(awake, n):
             rows[i, 0] = 0.0
             rows[i, 1] = 0.0
+            for col in range(width):
+                rows[i, 6 + col] = 0.0
             for d in range(2):
                 if after:
                     rows[i, 2 + d] = (s.pos[i, d] - rows[i, 4 + d]) / dt
@@ -181,19 +196,51 @@ def pair_kick(s, forces, awake, n, dt, m, rows, after, kappa, into_stage, impuls
         if after:
             vel = rows[:, 2:4]
     pairs = fc.pair_list(forces, pairs, s.pos, n, math.inf)  # the stage moved them: no bound
-    powers = fc.pair_forces(forces, s.pos, vel, awake, n, rows[:, 0], rows[:, 1], pairs)
+    fc.pair_split_forces(forces, s.pos, vel, awake, n, rows[:, 0], rows[:, 1],
+                         rows[:, 6:6 + width], pairs)
     if fc.has_pairs(forces):
-        for i in range(awake, n):
-            whole = kappa[i] == 1.0
-            if whole and after:
-                continue  # it had its whole kick before the stage
-            h = dt if whole else 0.5 * dt
-            stage = whole and into_stage and not (s.flags[i] & (HELD_X | HELD_Y))
+        w_bound = _kicks(s, awake, n, dt, m, rows, after, kappa, into_stage, impulse, sums,
+                         width)
+    return ledger.pair_ledger_of(forces, sums), w_bound, pairs
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see kernel_for
+def _kicks(s, awake, n, dt, m, rows, after, kappa, into_stage, impulse, sums, width):
+    """:func:`pair_kick`'s kicks, each entry's work at the kick's mean velocity subtracted
+    from ``sums`` (a staged particle's start velocity kept for :func:`_staged_work`);
+    returns the constraint work on held components."""
+    w_bound = 0.0
+    for i in range(awake, n):
+        whole = kappa[i] == 1.0
+        if whole and after:
+            continue  # it had its whole kick before the stage
+        h = dt if whole else 0.5 * dt
+        stage = whole and into_stage and not (s.flags[i] & (HELD_X | HELD_Y))
+        for d in range(2):
+            f = rows[i, d]
+            if stage:
+                impulse[i, d] += f * h
+                rows[i, 6 + width + d] = s.vel[i, d]  # booked after the stage
+                continue
+            if s.flags[i] & (HELD_X if d == 0 else HELD_Y):
+                w_bound -= f * s.vel[i, d] * h
+                w = h * s.vel[i, d]  # held: the velocity stays
+            else:
+                w = h * (s.vel[i, d] + 0.5 * h * f / m)  # h (v- + v+) / 2
+                s.vel[i, d] += f / m * h
+            for e in range(width // 2):
+                sums[e] -= rows[i, 6 + 2 * e + d] * w
+    return w_bound
+
+
+@njit(error_model="numpy", inline="always")  # not cached: see kernel_for
+def _staged_work(s, awake, n, dt, rows, kappa, into_stage, sums, width):
+    """The kicks the stage took (:func:`_kicks`), each entry's work at the stage's mean
+    velocity (v_start + v_end) / 2 subtracted from ``sums`` (the second call: v_end is
+    the velocity now)."""
+    for i in range(awake, n):
+        if kappa[i] == 1.0 and into_stage and not (s.flags[i] & (HELD_X | HELD_Y)):
             for d in range(2):
-                if stage:
-                    impulse[i, d] += rows[i, d] * h
-                elif s.flags[i] & (HELD_X if d == 0 else HELD_Y):
-                    w_bound -= rows[i, d] * s.vel[i, d] * h
-                else:
-                    s.vel[i, d] += rows[i, d] / m * h
-    return powers, w_bound, pairs
+                w = dt * 0.5 * (rows[i, 6 + width + d] + s.vel[i, d])
+                for e in range(width // 2):
+                    sums[e] -= rows[i, 6 + 2 * e + d] * w
