@@ -258,8 +258,8 @@ def test_with_self_contact_sleeping_leaves_the_stacked_folds_unchanged():
     started at a tilt larger by 1e-9 differs by 0.17 l_c in w_f, so the
     tolerance is within this case's round-off noise, and a fold moved by one a0 fails).
     The budget closes as without sleeping (what sleeping stopped is booked: residual
-    5.17e-3 of the input on and off, the fast method's self-contact dashpot error,
-    docs/ground.md); self-contact holds in both (gaps > 0.5 h, no crossings).  The
+    4.3e-4 of the input on and off, docs/ground.md); self-contact holds in both (gaps >
+    0.5 h, no crossings).  The
     measurements: bench/sleeping_with_stacking.py."""
     (off, b_off), (on, b_on) = _stacking_on_the_belt(False), _stacking_on_the_belt(True)
     assert max(b_off) == 0 and max(b_on) >= 10 and sum(b > 0 for b in b_on) > len(b_on) / 2
