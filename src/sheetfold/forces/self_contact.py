@@ -40,8 +40,11 @@ D + skin, kept over a kernel call's steps and rebuilt (a spatial hash, O(N) for 
 bounded local density) only when a particle may have moved by half the skin or a
 particle was fed; its pairs are evaluated in the order of an all-pairs search
 (:func:`all_pairs_forces`), so the forces are the same bit for bit whenever it was built.
-The kernels reach it through :func:`update_list` and :func:`listed_forces`;
-:func:`forces` and :func:`energy` build one of their own for the pairs within D.
+The kernels reach it through :func:`list_kept` (inline: the reference's step keeps it
+without a call while its displacement bound allows), :func:`update_list`,
+:func:`list_empty` and :func:`listed_forces` (:func:`listed_split_forces` for the fast
+methods, which book the dashpot's and friction's parts themselves); :func:`forces` and
+:func:`energy` build one of their own for the pairs within D.
 """
 
 from __future__ import annotations

@@ -43,7 +43,8 @@ constraint work, lambda, inserted energy (`_insert_if_due`); the contact as one 
 (``dissipated_contact_damping`` = minus its work minus the change of its energy); and in
 ``dissipated_numerical_damping`` the energy the implicit stage does not conserve (minus the
 work of its springs and gravity minus the change of their energy, exactly per element).
-The budget residual is the error of the explicit bending kicks.
+The budget residual is the error of the explicit bending and pair kicks (the pair kicks'
+dashpot and friction booked at each kick's mean velocity: `step.pair_kick`).
 """
 
 from __future__ import annotations

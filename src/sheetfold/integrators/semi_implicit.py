@@ -9,7 +9,9 @@ The whole time loop, feeding included, runs compiled; Python is only visited bet
 output frames.  The forces are the model's modules, reached through the hooks of
 :mod:`sheetfold.forces.compose`.  Energy ledger per step (v_bar = (v_old + v_new) / 2):
 
-* segment and hinge dampers: their Rayleigh power at v_old, times dt;
+* segment and hinge dampers, and the pair terms' (self-contact's dashpot and friction):
+  their power at v_old, times dt (the pair terms' O(omega dt) difference from booking at
+  v_bar: docs/ground.md, "The layers' dissipation in the budget");
 * ground dashpot, friction and dissipative particle forces: ``-f v_bar dt`` (friction on a
   belt moving at u: ``-f (v_bar - u) dt``, and the belt's work ``f u dt`` is boundary work);
   numerical damping: ``lambda m v_old . v_bar``;
