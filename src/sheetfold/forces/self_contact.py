@@ -256,28 +256,43 @@ def _contact(k, vel, p, j, t, rx, ry, d2, lo, fx, fy, apply, parts):
     f_t = min(max(-k.c_t * v_t, -bound), bound)
     gx = f_n * nx - f_t * ny
     gy = f_n * ny + f_t * nx
-    _share(fx, fy, p, j, t, lo, gx, gy)
-    if parts.shape[0] > 0:  # the dashpot's part (f_n - spring) n, friction's f_t (-n_y, n_x)
-        _share(parts[:, 0], parts[:, 1], p, j, t, lo, (f_n - spring) * nx,
-               (f_n - spring) * ny)
-        _share(parts[:, 2], parts[:, 3], p, j, t, lo, -f_t * ny, f_t * nx)
+    # the dashpot's part (f_n - spring) n and friction's f_t (-n_y, n_x), where asked for
+    _share(fx, fy, parts, p, j, t, lo, gx, gy, (f_n - spring) * nx, (f_n - spring) * ny,
+           -f_t * ny, f_t * nx)
     # the powers the dashpot part (f_n - spring) and friction take out
     return 0.5 * spring * overlap, -(f_n - spring) * v_n, -f_t * v_t
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _share(fx, fy, p, j, t, lo, gx, gy):
+def _share(fx, fy, parts, p, j, t, lo, gx, gy, dx, dy, rx, ry):
     """A contact's force g onto p, and -g onto the segment (j, j+1) as 1 - t and t (rows
-    lo .. only)."""
+    lo .. only); its parts d (dashpot) and r (friction) likewise into ``parts`` where it
+    has rows (indexed in place: with a view of a column per contact the stacked fast run
+    with friction, bench/stacking_table.py, took 159 CPU seconds, in place 135)."""
+    split = parts.shape[0] > 0
     if p >= lo:
         fx[p] += gx
         fy[p] += gy
+        if split:
+            _add_parts(parts, p, 1.0, dx, dy, rx, ry)
     if j >= lo:
         fx[j] -= (1.0 - t) * gx
         fy[j] -= (1.0 - t) * gy
+        if split:
+            _add_parts(parts, j, -(1.0 - t), dx, dy, rx, ry)
     if j + 1 >= lo:
         fx[j + 1] -= t * gx
         fy[j + 1] -= t * gy
+        if split:
+            _add_parts(parts, j + 1, -t, dx, dy, rx, ry)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _add_parts(parts, i, w, dx, dy, rx, ry):
+    parts[i, 0] += w * dx
+    parts[i, 1] += w * dy
+    parts[i, 2] += w * rx
+    parts[i, 3] += w * ry
 
 
 @njit(cache=True, error_model="numpy")
