@@ -196,7 +196,7 @@ def test_the_regime_and_the_laid_pattern_failing_both_leave_a_warning(monkeypatc
         def folds(self):
             return []
 
-        def steady(self):
+        def steady(self, k=3):
             return {"reached": False}
 
         def pile_summary(self):

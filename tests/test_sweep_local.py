@@ -112,7 +112,9 @@ workers = 2
 case_timeout = 8.0
 [grid]
 "feed.froude" = [4.0, 0.1, 0.11, -1.0]
-""", fed_length_lc=30.0)  # ~1 s at froude 4 (margin for a loaded machine); ~30 s at 0.1: killed at 8 s
+""", fed_length_lc=60.0)  # ~2 s at froude 4 (margin for a loaded machine); ~60 s at 0.1: killed at 8 s
+    # (at 30 l_c the froude-0.1 case once completed within the 8 s in a clean clone's CI run,
+    # cause not found: twice as long, it is far from the limit)
     s = sp.load(f)
     out = tmp_path / "out"
     victim = task_for(s, froude=0.11)
