@@ -223,11 +223,10 @@ def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_ch
         scr[i, _FF] = 0.0
         if friction and active == 1.0 and not (s.flags[i] & HELD_X):
             friction_start(s, scr, i, dt, forces, c.mass, u)
-    # the twisted solve's middle row: the highest landed particle, which splits the
-    # chain into the sheet on the ground and the hanging sheet (comparable lengths);
-    # not the middle of lo..n-1, so that the elimination of the awake rows does not
-    # depend on where the sleep boundary is (sleeping changes results only by the
-    # stuck sheet's coupling, not by round-off amplified by the folding)
+    # the twisted solve's middle row: the highest landed particle, which splits the chain
+    # into the sheet on the ground and the hanging sheet (comparable lengths); not the middle
+    # of lo..n-1, so that the elimination of the awake rows does not depend on where the sleep
+    # boundary is (sleeping changes results only by the stuck sheet's coupling)
     k = min(max(s.counts[C_TOP_LANDED], lo), n - 1)
     first = lo
     last = n - 1
@@ -435,9 +434,9 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
     """Advance ``s`` by ``nsteps`` steps of the implicit scheme (EULER or MIDPOINT).
 
     ``restitution``: the rebound of an impact (:func:`restitution`).
-    ``scr`` (capacity, N_SCRATCH), ``bw`` (N_BENDING_ROWS, capacity) and ``pair_rows``
-    (capacity or 0 without pair terms, 8 + 2 per pair ledger entry) are scratch; ``sleep``: None or True; ``pairs``:
-    the pair modules' neighbour list (``forces.pair_list``, not built; None without).
+    ``scr`` (capacity, N_SCRATCH), ``bw`` (N_BENDING_ROWS, capacity), ``pair_rows`` (capacity
+    or 0 without pair terms, 8 + 2 per pair ledger entry): scratch; ``sleep``: None or True;
+    ``pairs``: the pair modules' neighbour list (``forces.pair_list``, not built; None without).
     Returns FULL, before a step, when a fed particle might not fit, exactly like the
     reference kernel.
     """
