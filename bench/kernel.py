@@ -22,6 +22,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def emit(out: dict, path: Path | None, **dumps) -> None:
+    """Print a benchmark's JSON, and write it to ``path`` (its ``--json``) if given."""
+    text = json.dumps(out, indent=1, **dumps)
+    print(text)
+    if path:
+        path.write_text(text + "\n")
+
+
 def machine() -> dict:
     import numba
     import numpy

@@ -19,13 +19,13 @@ overrides to both runs (e.g. ``sheet.self_friction=0.4``).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import time
 from pathlib import Path
 
+from kernel import emit  # bench/kernel.py: the benchmarks' JSON output
 from sheetfold import config, simulate, timestep
 from sheetfold.analysis import runs
 
@@ -90,10 +90,7 @@ def main(argv=None) -> int:
         out[f"{clock}_seconds_off"], out[f"{clock}_seconds_on"] = off, on
         out[f"{clock}_ratio_on_over_off"] = statistics.median(on) / statistics.median(off)
     out["runs"] = repeats[-1]  # the physics is the same in every repeat (deterministic)
-    text = json.dumps(out, indent=1, default=float)
-    print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    emit(out, args.json, default=float)
     return 0
 
 

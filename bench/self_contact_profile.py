@@ -15,12 +15,12 @@ what every kick did before the list).  Wall seconds (``time.perf_counter``), bes
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from kernel import emit  # bench/kernel.py: the benchmarks' JSON output
 import self_contact as bench  # bench/self_contact.py: the problem and the machine info
 from sheetfold import feeding, simulate
 from sheetfold.forces import pair_list
@@ -95,10 +95,7 @@ def main(argv=None) -> int:
                                            args.reps),
         },
     }
-    text = json.dumps(out, indent=1, default=float)
-    print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    emit(out, args.json, default=float)
     return 0
 
 

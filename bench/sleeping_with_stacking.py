@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from kernel import emit  # bench/kernel.py: the benchmarks' JSON output
 import sheetfold as sf
 from sheetfold import state as st
 from sheetfold.analysis.folds import summarise_run
@@ -89,10 +89,7 @@ def main(argv: list[str] | None = None) -> int:
            "runs": {"off": off, "on": on, "off_tilted": tilted},
            "sleeping_on_vs_off": differences(on, off),
            "tilted_vs_off": differences(tilted, off)}
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    emit(out, args.json)
     return 0
 
 
