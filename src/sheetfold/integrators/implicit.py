@@ -61,16 +61,16 @@ from ..forces import contact, ledger
 from ..model import Model
 from ..state import A_TIME, C_ASLEEP, C_N, C_TOP_LANDED, FULL, HELD_X, HELD_Y, LANDED, OK
 from .base import Method
-from .step import (KERNEL_MATH, angle, book, finish_step, hinge, kernel_for, log_landing,
-                   pair_kick, segment, sleep_arg)
+from .step import (KERNEL_MATH, angle, book, chord, finish_step, hinge, kernel_for,
+                   log_landing, pair_kick, sleep_arg)
 # the stage's scratch layout and solver (tests reach them here too)
 from .stage import (MAX_CONTACT_PASSES, _WX, _WY, _TH, _CS, _EX, _EY, _LEN, _TS, _TD,
                     _YE, _KP, _LEND, _ITH, _TX, _L0, N_SCRATCH, NOTHING, GEOMETRY, ANGLES,
                     _Q_SEG, _Q_DASH, _Q_PART, _Q_MX, _Q_MY, _Q_GX, _Q_GY, _Q_FN, _Q_IMP, _Q_UNSEEN,
                     _B_EX, _B_EY, _B_INV, _B_LOW, _B_HIGH, _B_THETA, N_BENDING_ROWS,
-                    _FS, _FF, FREE, STICK, SLIDE, AFTER, _KBX, _KBY,
+                    _FS, _FF, _FFP, FREE, STICK, SLIDE, AFTER, AT_SURFACE, _KBX, _KBY,
                     _build, _solve, _contact_changes, _friction_changes, end_normal_force,
-                    remember_sliding, after_wrong_slides,
+                    held_force, remember_sliding, after_wrong_slides,
                     friction_start, history_stiffness)
 
 
@@ -102,7 +102,7 @@ def _bending(pos, vel, n, forces, bw, awake, known, history):
     Returns (the hinges' ledger tuple: powers, largest |theta|).
     """
     for j in range(max(awake - 2, 0) if known == NOTHING else n - 1, n - 1):
-        ex, ey, inv, _, _ = segment(pos, vel, j)
+        ex, ey, inv, _ = chord(pos[j + 1, 0] - pos[j, 0], pos[j + 1, 1] - pos[j, 1])
         bw[_B_EX, j] = ex
         bw[_B_EY, j] = ey
         bw[_B_INV, j] = inv
@@ -203,7 +203,7 @@ def _stage_factors(s, scr, lo, n, dt, midpoint, split, ground):
 
 
 @njit(error_model="numpy", fastmath=KERNEL_MATH)  # not cached: see step.kernel_for
-def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_chain, ground,
+def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, ground,
                     friction, restitution, u):
     """The stage: one Newton step about the predictor (:func:`stage._build`), solved with
     the contact's active set updated until it settles (at most MAX_CONTACT_PASSES); with
@@ -211,7 +211,7 @@ def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_ch
     :func:`stage._friction_changes`), so that the springs see where friction leaves the
     particles (bench/stage_energy.py: applied after the stage, it moved them by what the
     springs did not see, and their energy came out of nothing)."""
-    _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain)
+    _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam)
     scr[lo, _CS] = 0.0  # the fixed end, if asleep, has no contact unknown
     scr[lo, _FS] = FREE
     for i in range(awake, n):
@@ -222,7 +222,10 @@ def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_ch
         scr[i, _FS] = FREE
         scr[i, _FF] = 0.0
         if friction and active == 1.0 and not (s.flags[i] & HELD_X):
-            friction_start(s, scr, i, dt, forces, c.mass, u)
+            scr[i, _FS], scr[i, _FF] = friction_start(
+                forces, scr[i, _YE], s.vel[i, 0], s.vel[i, 1], scr[i, _KBX], s.flags[i], dt,
+                c.mass, u)
+            scr[i, _FFP] = math.nan
     # the twisted solve's middle row: the highest landed particle, which splits the chain
     # into the sheet on the ground and the hanging sheet (comparable lengths); not the middle
     # of lo..n-1, so that the elimination of the awake rows does not depend on where the sleep
@@ -251,7 +254,7 @@ def _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_ch
 
 
 @njit(error_model="numpy", fastmath=KERNEL_MATH)  # not cached: see step.kernel_for
-def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chain, ground,
+def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, ground,
             friction, t, gap, w_bound, u):
     """Friction, the new velocities and positions, and the step's ledger, in one pass.
 
@@ -312,7 +315,10 @@ def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chai
         fy += scr[i, _KBY] / dt
         fl = s.flags[i]
         # the contact (held y components have none), an impact's rebound included
-        f_n, vyn, rebound = end_normal_force(s, scr, i, n, wy, dt, forces, m, restitution)
+        contact = scr[i, _CS]
+        held = held_force(scr, i, n, True) if contact == AT_SURFACE else 0.0
+        f_n, vyn, rebound = end_normal_force(forces, contact, scr[i, _YE], held, s.pos[i, 1],
+                                             vy1, wy, ith, dt, m, restitution)
         if i < s.counts[C_ASLEEP]:
             # the fixed end (asleep) is held where the ground carries it, and the work of
             # the awake segment's force on it is the ground's. Its own scratch rows are not
@@ -379,22 +385,16 @@ def _finish(s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chai
             err += work_seg
             dash = ptd * (pex * (vbx - pvbx) + pey * (vby - pvby)) * dt
             d_axial += dash
-            if same_chain:  # the last step's end is this step's start
-                length_old = scr[i - 1, _LEND]
-            else:
-                # the same expression as the end length below: the ledger must not depend
-                # on where a kernel call starts (this branch) or goes on (the stored length)
-                dx0 = ox - pox
-                dy0 = oy - poy
-                length_old = math.sqrt(dx0 * dx0 + dy0 * dy0)
+            # its length at the step's start, from the positions at the start: not the last
+            # step's stored end length, which misses the round-off by which the feed and
+            # the ground's carry set particles between steps (the ledger then depended on
+            # where a kernel call starts, which recomputes it: a resumed run's did)
+            length_old = chord(ox - pox, oy - poy)[3]
             # segment i-1 at the end of the step: its stretch, and its geometry for
             # the bending at the new positions (`axial.segment`'s numbers)
-            dx = nx - s.pos[i - 1, 0]
-            dy = ny - s.pos[i - 1, 1]
-            length = math.sqrt(dx * dx + dy * dy)
-            inv = 1.0 / length
-            bw[_B_EX, i - 1] = dx * inv
-            bw[_B_EY, i - 1] = dy * inv
+            ex_end, ey_end, inv, length = chord(nx - s.pos[i - 1, 0], ny - s.pos[i - 1, 1])
+            bw[_B_EX, i - 1] = ex_end
+            bw[_B_EY, i - 1] = ey_end
             bw[_B_INV, i - 1] = inv
             scr[i - 1, _LEND] = length
             change_seg = fc.segment_energy_change(forces, length_old, length)
@@ -458,7 +458,7 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
     friction = midpoint and ground and hold >= 0.0 and slide > 0.0
     # chain length and sleep boundary of the last step: while they stay, the positions at
     # a step's start are the last step's end (positions change only in the stage), so the
-    # bending geometry of its second kick and its final stretches still hold
+    # bending geometry of its second kick still holds (to round-off: see _finish)
     n_last = -1
     awake_last = -1
     for _ in range(nsteps):
@@ -482,11 +482,11 @@ def advance(s, c, forces, nsteps, scheme, restitution, scr, bw, sleep, pair_rows
                                           scr[:, _KP], midpoint, scr[:, _KBX:_KBY + 1], pairs)
         w_bound += w_pair  # self-contact's kicks, taken like bending's (none without it)
         # 2. implicit stage: one Newton step about the predictor; contact active set
-        _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, same_chain, ground,
+        _implicit_stage(s, scr, bw, awake, lo, n, c, forces, dt, alpha, lam, ground,
                         friction, restitution, u)
         # 3.-4. friction, positions, ledger
         d_axial, d_part, d_num, d_fric, d_cont, err, w_bound = _finish(
-            s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, same_chain, ground,
+            s, scr, bw, lo, n, forces, dt, alpha, lam, m, restitution, ground,
             friction, t, gap, w_bound, u)
         if friction:
             remember_sliding(s, scr, lo, n)

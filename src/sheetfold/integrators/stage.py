@@ -20,7 +20,7 @@ from numba.extending import overload
 
 from ..forces import compose as fc
 from ..state import HELD_X, HELD_Y, SLID_MINUS_X, SLID_PLUS_X
-from .step import segment
+from .step import chord, segment
 
 #: Active-set passes for the contact per step (each re-solves from the first change).
 MAX_CONTACT_PASSES = 8
@@ -112,7 +112,7 @@ def _hold(scr, i, n, x, y):
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
-def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
+def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam):
     """The implicit stage's block-tridiagonal system (without the contact terms), rows lo..
 
     Row i: (m / theta_i) w_i + sum_j G_j (w_i - w_other) = dt F(x + alpha dt v1, v1)
@@ -160,8 +160,7 @@ def _build(s, scr, bw, awake, n, c, forces, dt, alpha, lam, same_chain):
             d0y = pos[j + 1, 1] - pos[j, 1]
             d1x = 2.0 * (pe[j + 1, 0] - pe[j, 0]) - d0x
             d1y = 2.0 * (pe[j + 1, 1] - pe[j, 1]) - d0y
-            # l_0: the last step's end length while the chain is the same (the ledger's)
-            l_0 = scr[j, _LEND] if same_chain else math.sqrt(d0x * d0x + d0y * d0y)
+            l_0 = chord(d0x, d0y)[3]  # the start length, as the ledger's (implicit._finish)
             l_bar = 0.5 * (l_0 + math.sqrt(d1x * d1x + d1y * d1y))
             ts = fc.spring_tension(forces, l_bar) * length / l_bar
             length = l_bar
@@ -401,25 +400,32 @@ def _contact_changes(s, scr, awake, n, dt, forces):
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
-def end_normal_force(s, scr, i, n, wy, dt, forces, m, restitution):
-    """The contact's normal force on particle i at the end of the stage, the particle's new
-    y velocity and the rebound an impact added; ``wy`` its stage unknown theta dv_y.
+def end_normal_force(forces, contact, y_stage, held, y_start, vy1, wy, ith, dt, m, restitution):
+    """The contact's normal force on a particle at the end of the stage, its new y velocity
+    and the rebound an impact added: ``contact`` its contact state (scratch ``_CS``),
+    ``y_stage`` the predictor's height (``_YE``), ``held`` dt times the force that holds it
+    at the surface (:func:`held_force`, read where ``contact`` is AT_SURFACE), ``y_start``
+    and ``vy1`` its height and y velocity at the step's start, ``wy`` its stage unknown
+    theta dv_y, ``ith`` 1 / theta.
 
     An impact (the particle started the step above the ground, moving down, and the
     unresolved contact brought it to the ground) leaves with the rebound -e v1 of the
     reference's spring-dashpot law (restitution e): an impulse of the contact at the end
     of the step, part of f_n (friction's bound sees it).
+
+    Scalars only, on purpose: called once a particle, an inlined helper's array arguments
+    cost a reference-count increment and decrement each (atomic, ~20 ns) that numba does not
+    prune across the helper's branches; the State's nine arrays and the scratch made
+    implicit-verlet 2.2 times slower (bench/refcount_sites.py finds such sites).
     """
-    vy1 = s.vel[i, 1]
-    vyn = vy1 + wy * scr[i, _ITH]
+    vyn = vy1 + wy * ith
     f_n = 0.0
     rebound = 0.0
-    cs = scr[i, _CS]
-    if cs == ACTIVE:
-        f_n = fc.ground_stage_force(forces, scr[i, _YE] + dt * wy, vy1 + wy)
-    elif cs == AT_SURFACE:
-        f_n = held_force(scr, i, n, True) / dt
-    if f_n > 0.0 and s.pos[i, 1] >= 0.0 and vy1 < 0.0:
+    if contact == ACTIVE:
+        f_n = fc.ground_stage_force(forces, y_stage + dt * wy, vy1 + wy)
+    elif contact == AT_SURFACE:
+        f_n = held / dt
+    if f_n > 0.0 and y_start >= 0.0 and vy1 < 0.0:
         v_out = -restitution * vy1
         if vyn < v_out:
             rebound = v_out - vyn
@@ -467,12 +473,16 @@ def _friction_changes(s, scr, awake, n, dt, forces, m, restitution, u):
                 first = min(first, i)
                 last = i
             continue
-        f_n, _, _ = end_normal_force(s, scr, i, n, scr[i, _WY], dt, forces, m, restitution)
+        held = held_force(scr, i, n, True) if cs == AT_SURFACE else 0.0
+        f_n, _, _ = end_normal_force(forces, cs, scr[i, _YE], held, s.pos[i, 1], s.vel[i, 1],
+                                     scr[i, _WY], scr[i, _ITH], dt, m, restitution)
         stick_bound, slide = fc.friction_stage_bounds(forces, f_n)
         ff = scr[i, _FF]
         changed = True
         if fs == FREE:
-            friction_start(s, scr, i, dt, forces, m, u)
+            scr[i, _FS], scr[i, _FF] = friction_start(
+                forces, scr[i, _YE], s.vel[i, 0], s.vel[i, 1], scr[i, _KBX], s.flags[i], dt, m, u)
+            scr[i, _FFP] = math.nan
         elif fs == STICK:
             hold = held_force(scr, i, n, False) / dt
             # (the bound's tolerance as the sliding force's: FRICTION_TOL)
@@ -488,7 +498,10 @@ def _friction_changes(s, scr, awake, n, dt, forces, m, restitution, u):
             elif stick_bound >= 0.0 and ff * vxn > 0.0:
                 scr[i, _FS] = STICK  # friction stopped it within the step
             elif abs(abs(ff) - slide) > FRICTION_TOL * slide:  # its bound moved
-                scr[i, _FF] = _next_sliding_force(scr, i, ff, slide if ff > 0.0 else -slide)
+                bound = slide if ff > 0.0 else -slide
+                scr[i, _FF] = _next_sliding_force(scr[i, _FFP], scr[i, _FTP], ff, bound)
+                scr[i, _FFP] = ff  # this pass, for the next one's secant
+                scr[i, _FTP] = bound
             else:
                 changed = False
         if fs != SLIDE:
@@ -526,20 +539,17 @@ def after_wrong_slides(s, scr, awake, n, u):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _next_sliding_force(scr, i, ff, bound):
+def _next_sliding_force(f_prev, b_prev, ff, bound):
     """The sliding force for the next solve, given that the last solve with force ``ff``
     gave the bound ``bound`` (mu_k times its normal force): the fixed point of the line
-    through this pair and the previous one (a secant step), else ``bound``.
+    through this pair and the previous one (``f_prev``, ``b_prev``: NaN where there is
+    none; a secant step), else ``bound``.
 
     The normal force, and so the bound, depends on the friction force through the stage's
     coupled rows (linearly, for a fixed active set); taking the bound as the next force
     converged at a ratio near -1/2 a pass (or +0.6): in the steady case's first l_c, 11 %
     of the steps used up all MAX_CONTACT_PASSES (1.4 % with the secant; 1.97 passes a
     step, 1.39 with it; measured)."""
-    f_prev = scr[i, _FFP]
-    b_prev = scr[i, _FTP]
-    scr[i, _FFP] = ff
-    scr[i, _FTP] = bound
     if f_prev == f_prev and ff != f_prev:  # a previous pass in this sliding state
         slope = (bound - b_prev) / (ff - f_prev)
         if slope < 0.9:  # the line's fixed point is well defined
@@ -563,30 +573,29 @@ def remember_sliding(s, scr, lo, n):
 
 
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
-def friction_start(s, scr, i, dt, forces, m, u):
-    """A new active contact's friction state, guessed from the start of the step (the
-    active set corrects it): stuck if the force that would stop the particle alone within
-    the step is within the stick bound at the predicted normal force, else sliding against
-    its motion (SLIDE_NEW where that has no direction: the next solve gives it). A guess
-    of stick for every contact cost 2.3 more passes a step on the steady case (measured).
-    A particle that slid in the last step and has no clear motion now starts sliding the
-    same way: the sheet on the ground pushed by a fold slides slowly, and guessed stuck,
-    its slip front moved about one particle a pass (with this guess the steady case's
-    stage takes 2.46 passes a step instead of 2.63 over 40 l_c, measured)."""
-    f_n = fc.ground_stage_force(forces, scr[i, _YE], s.vel[i, 1])
+def friction_start(forces, y_stage, vx, vy, kick_x, flags, dt, m, u):
+    """A new active contact's friction state and sliding force (``_FS``, ``_FF``), guessed
+    from the start of the step (the active set corrects it): stuck if the force that would
+    stop the particle alone within the step is within the stick bound at the predicted
+    normal force, else sliding against its motion (SLIDE_NEW where that has no direction:
+    the next solve gives it). A guess of stick for every contact cost 2.3 more passes a step
+    on the steady case (measured). A particle that slid in the last step and has no clear
+    motion now starts sliding the same way: the sheet on the ground pushed by a fold slides
+    slowly, and guessed stuck, its slip front moved about one particle a pass (with this
+    guess the steady case's stage takes 2.46 passes a step instead of 2.63 over 40 l_c,
+    measured). ``y_stage``: the predictor's height (``_YE``); ``vx``, ``vy``: the velocity
+    at the step's start; ``kick_x``: the bending kick the stage takes (``_KBX``); ``flags``:
+    the particle's. Scalars only (see :func:`end_normal_force`)."""
+    f_n = fc.ground_stage_force(forces, y_stage, vy)
     stick_bound, slide = fc.friction_stage_bounds(forces, f_n)
     # relative to the ground (moving at u), with the bending kick the stage takes
-    vx = s.vel[i, 0] + scr[i, _KBX] / m - u
-    scr[i, _FF] = 0.0
-    scr[i, _FFP] = math.nan
-    held = abs(m * vx / dt) <= stick_bound
-    if (held or vx == 0.0) and s.flags[i] & (SLID_PLUS_X | SLID_MINUS_X):
-        scr[i, _FS] = SLIDE
-        scr[i, _FF] = slide if s.flags[i] & SLID_PLUS_X else -slide
-    elif held:
-        scr[i, _FS] = STICK
-    elif vx == 0.0:
-        scr[i, _FS] = SLIDE_NEW
-    else:
-        scr[i, _FS] = SLIDE
-        scr[i, _FF] = -slide if vx > 0.0 else slide
+    v_rel = vx + kick_x / m - u
+    held = abs(m * v_rel / dt) <= stick_bound
+    if (held or v_rel == 0.0) and flags & (SLID_PLUS_X | SLID_MINUS_X):
+        return SLIDE, (slide if flags & SLID_PLUS_X else -slide)
+    if held:
+        return STICK, 0.0
+    if v_rel == 0.0:
+        return SLIDE_NEW, 0.0
+    return SLIDE, (-slide if v_rel > 0.0 else slide)
+

@@ -45,6 +45,19 @@ def larger(typingctx, a, b):
 KERNEL_MATH = {"contract", "arcp", "nsz"}
 
 
+@njit(cache=True, error_model="numpy")
+def chord(dx, dy):
+    """The chord (dx, dy) of a segment: its unit vector, 1/l and l, rounded the same wherever
+    it is called. The implicit methods store a step's end geometry for the next step and
+    recompute it where a kernel call starts; the two must agree to the last bit, or the
+    ledger depends on where calls start (a resumed run's did). Compiled on its own without
+    fastmath: numba's inlining would lower it with each caller's flags, and the compiler's
+    fused multiply-adds and vector code then rounded the two copies differently."""
+    length = math.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / length
+    return dx * inv, dy * inv, inv, length
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def segment(pos, vel, j):
     """Segment j (particles j, j+1): unit vector (ex, ey), 1/l, l and stretching rate."""
