@@ -16,7 +16,8 @@ each, whether l_f at the highest viscosity differs from l_f at mu = 0 by more th
 * ``ours``: our defaults (the studies' integrator) beside them, at the same points, at a0
   and a0/2, and towards the viscosity where it matters physically (viscous number
   Vi = mu V0 / (E l_f) ~ 0.1-1: mu ~ 1e7 Pa s), as far as the explicit bending kicks'
-  viscous step limit lets us (``high_viscosity_ratios``).
+  viscous step limit lets us (``high_cases``, ``limit_cases``, each over
+  ``high_realisations``).
 
 Means are over every complete fold from ``skip_folds`` on, pooled over the realisations (the
 literal runs rarely meet the steady criterion; the same folds are used whether or not they
@@ -126,7 +127,7 @@ def plan(s: dict[str, Any]) -> list[tuple[str, str, list[dict[str, Any]]]]:
     parts = [("literal", "paper-literal, reference", _assigns(s, "literal", lit, grid)),
              ("ours", ours, _assigns(s, "ours", {}, grid)),
              ("ours-high", ours, _assigns(s, "ours", {}, [tuple(p) for p in s["high_cases"]],
-                                          tilts=one)),
+                                          tilts=s["high_realisations"])),
              ("options", "defaults, reference", _assigns(s, "literal", ref, opt_grid, **opt))]
     for name in s["options_alone"]:
         value = next(iter(LITERAL_OPTIONS[name].values()))
@@ -147,7 +148,7 @@ def plan(s: dict[str, Any]) -> list[tuple[str, str, list[dict[str, Any]]]]:
         ("ours-a0half", ours, _assigns(s, "ours", {}, fine, a0_factor=0.5, tilts=one)),
         # the costliest last: dt falls as 1/mu (the explicit bending kicks' viscous limit)
         ("ours-limit", ours, _assigns(s, "ours", {}, [tuple(p) for p in s["limit_cases"]],
-                                      tilts=one))]
+                                      tilts=s["high_realisations"]))]
     return [p for p in parts if p[0] in s["parts"]
             or (p[0].startswith("option-") and "option" in s["parts"])]
 
@@ -272,6 +273,8 @@ STUDY = Study(
         # 1e7 Pa s (Vi ~ 0.6) last: at dt ~ 1e-7 s it costs more than the rest together
         "high_cases": [[0.5, 74.0], [0.5, 740.0], [1.5, 74.0], [1.5, 740.0], [1.5, 7400.0]],
         "limit_cases": [[1.5, 37000.0]],
+        # their realisations: one left a -21 % shortening at 1e7 Pa s at 1.9 SE (4 folds)
+        "high_realisations": [0.001, 0.0025, 0.004],
         "a0_half_max_ratio": 7.4,
         "method": "auto", "ours_folds": 8, "guess_phi": 4.5, "guess_gravitational_lc": 8.5,
         "startup_lc": 10.0, "steady_folds": 4, "until": "length",
@@ -286,5 +289,6 @@ STUDY = Study(
            "skip_folds": 1, "contact_stiffness_factor": 10.0, "spacing_lc": 0.13,
            "option_froude": 1.5, "options_alone": ["feed_boundary", "contact_damping_ratio"],
            "dt_half_viscosity_ratios": [0.0], "high_cases": [[1.5, 74.0]], "limit_cases": [],
+           "high_realisations": [0.001],
            "a0_half_max_ratio": 0.0, "ours_folds": 4, "startup_lc": 4.0, "steady_folds": 3},
     run=run, plot=plot_viscosity)
