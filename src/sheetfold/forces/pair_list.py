@@ -116,15 +116,23 @@ def longest(pos, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def closest(pos, p, j):
-    """Closest point of segment (j, j+1) to particle p: (t, rx, ry, d^2), r = p - q."""
-    ax, ay = pos[j, 0], pos[j, 1]
-    ex, ey = pos[j + 1, 0] - ax, pos[j + 1, 1] - ay
-    px, py = pos[p, 0] - ax, pos[p, 1] - ay
+def closest_point(ax, ay, bx, by, qx, qy):
+    """Closest point of segment a-b to the point q: (t, rx, ry, d^2), r = q - (a + t (b - a)).
+    Scalars, so that a loop over candidate pairs counts no array references (numba's
+    count of an inlined helper's array argument is not pruned across branches:
+    bench/refcount_sites.py)."""
+    ex, ey = bx - ax, by - ay
+    px, py = qx - ax, qy - ay
     t = (px * ex + py * ey) / (ex * ex + ey * ey)
     t = min(max(t, 0.0), 1.0)
     rx, ry = px - t * ex, py - t * ey
     return t, rx, ry, rx * rx + ry * ry
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def closest(pos, p, j):
+    """Closest point of segment (j, j+1) to particle p: (t, rx, ry, d^2), r = p - q."""
+    return closest_point(pos[j, 0], pos[j, 1], pos[j + 1, 0], pos[j + 1, 1], pos[p, 0], pos[p, 1])
 
 
 # -- the build -----------------------------------------------------------------------------
@@ -151,13 +159,23 @@ def build(pos, n, radius, start, seg, who):
                 j = head[bucket(cx, cy, size)]
                 while j >= 0:
                     if cells[j, 0] == cx and cells[j, 1] == cy and j + 1 < n \
-                            and j != p and j != p - 1 and closest(pos, p, j)[3] < r2:
+                            and j != p and j != p - 1 and closest_point(
+                                pos[j, 0], pos[j, 1], pos[j + 1, 0], pos[j + 1, 1],
+                                pos[p, 0], pos[p, 1])[3] < r2:
                         if m == row.shape[0]:
                             row = np.concatenate((row, np.empty(m, np.int64)))
                         row[m] = j
                         m += 1
                     j = nxt[j]
-        _sort(row, m)
+        # insertion sort of row[:m] (a particle's few segments), written out here: as an
+        # inlined helper taking ``row`` it cost a reference count per particle
+        for a in range(1, m):
+            v = row[a]
+            b = a - 1
+            while b >= 0 and row[b] > v:
+                row[b + 1] = row[b]
+                b -= 1
+            row[b + 1] = v
         if m > 0:
             who[having] = p
             having += 1
@@ -167,18 +185,6 @@ def build(pos, n, radius, start, seg, who):
             count += 1
     start[n] = count
     return count, having
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _sort(row, m):
-    """Insertion sort of row[:m] (a particle's few segments)."""
-    for a in range(1, m):
-        v = row[a]
-        b = a - 1
-        while b >= 0 and row[b] > v:
-            row[b + 1] = row[b]
-            b -= 1
-        row[b + 1] = v
 
 
 @njit(cache=True, error_model="numpy")
