@@ -146,7 +146,9 @@ def build(pos, n, radius, start, seg, who):
     head, nxt, cells = grid(pos, n, longest(pos, n) + radius)
     size = head.shape[0]
     r2 = radius * radius
-    row = np.empty(16, np.int64)
+    # room for every segment (a particle has at most n - 1): a row that grew by
+    # reassignment inside the loops would be reference-counted on every pass through them
+    row = np.empty(max(n, 1), np.int64)
     count = 0
     having = 0
     for p in range(n):
@@ -162,8 +164,6 @@ def build(pos, n, radius, start, seg, who):
                             and j != p and j != p - 1 and closest_point(
                                 pos[j, 0], pos[j, 1], pos[j + 1, 0], pos[j + 1, 1],
                                 pos[p, 0], pos[p, 1])[3] < r2:
-                        if m == row.shape[0]:
-                            row = np.concatenate((row, np.empty(m, np.int64)))
                         row[m] = j
                         m += 1
                     j = nxt[j]
