@@ -397,8 +397,6 @@ def _contact_changes(s, scr, awake, n, dt, forces):
     return first, last
 
 
-
-
 @njit(error_model="numpy", inline="always")  # not cached: see step.kernel_for
 def end_normal_force(forces, contact, y_stage, held, y_start, vy1, wy, ith, dt, m, restitution):
     """The contact's normal force on a particle at the end of the stage, its new y velocity
