@@ -23,6 +23,7 @@ import collections
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -88,6 +89,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="another setting of the run (e.g. sheet.self_contact=true)")
     args = ap.parse_args(argv)
+    if shutil.which("gdb") is None:
+        raise SystemExit("bench/refcount_sites.py needs gdb on the PATH (it breaks on the "
+                         "kernel's NRT_incref); install it, or profile with perf instead")
     with tempfile.TemporaryDirectory(prefix="sheetfold-refcount-") as tmpname:
         tmp = Path(tmpname)
         ready = tmp / "ready"
